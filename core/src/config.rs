@@ -1,0 +1,259 @@
+//! Environment configuration: a schema of typed keys with defaults and
+//! bounds, and the validated [`Config`] resolved from client overrides.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::EnvError;
+
+/// One configuration value as clients send it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Value {
+    /// A boolean.
+    Flag(bool),
+    /// A whole number.
+    Integer(i64),
+    /// A real number.
+    Number(f64),
+    /// A string (choice keys).
+    Text(String),
+}
+
+impl Value {
+    fn describe(&self) -> String {
+        match self {
+            Value::Number(v) => format!("number {v}"),
+            Value::Integer(v) => format!("integer {v}"),
+            Value::Text(v) => format!("string {v:?}"),
+            Value::Flag(v) => format!("bool {v}"),
+        }
+    }
+}
+
+/// Client-given overrides, by key.
+pub type Overrides = BTreeMap<String, Value>;
+
+/// The type, default and bounds of one key.
+#[derive(Debug, Clone, PartialEq)]
+pub enum KeyKind {
+    /// A real number in `[min, max]`.
+    Number { default: f64, min: f64, max: f64 },
+    /// A whole number in `[min, max]`.
+    Integer { default: i64, min: i64, max: i64 },
+    /// One of `choices`.
+    Choice { default: &'static str, choices: &'static [&'static str] },
+    /// A boolean.
+    Flag { default: bool },
+}
+
+/// One configuration key of an environment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigKey {
+    /// The key.
+    pub name: &'static str,
+    /// What it does, with units.
+    pub description: &'static str,
+    /// Type, default and bounds.
+    pub kind: KeyKind,
+}
+
+impl ConfigKey {
+    /// A real-valued key.
+    pub const fn number(name: &'static str, description: &'static str, default: f64, min: f64, max: f64) -> Self {
+        Self { name, description, kind: KeyKind::Number { default, min, max } }
+    }
+    /// An integer key.
+    pub const fn integer(name: &'static str, description: &'static str, default: i64, min: i64, max: i64) -> Self {
+        Self { name, description, kind: KeyKind::Integer { default, min, max } }
+    }
+    /// A choice key.
+    pub const fn choice(
+        name: &'static str,
+        description: &'static str,
+        default: &'static str,
+        choices: &'static [&'static str],
+    ) -> Self {
+        Self { name, description, kind: KeyKind::Choice { default, choices } }
+    }
+    /// A boolean key.
+    pub const fn flag(name: &'static str, description: &'static str, default: bool) -> Self {
+        Self { name, description, kind: KeyKind::Flag { default } }
+    }
+
+    /// The default value.
+    pub fn default_value(&self) -> Value {
+        match &self.kind {
+            KeyKind::Number { default, .. } => Value::Number(*default),
+            KeyKind::Integer { default, .. } => Value::Integer(*default),
+            KeyKind::Choice { default, .. } => Value::Text((*default).to_owned()),
+            KeyKind::Flag { default } => Value::Flag(*default),
+        }
+    }
+
+    /// Checks a client value against this key, normalising an integer given
+    /// for a number key.
+    fn validate(&self, value: &Value) -> Result<Value, EnvError> {
+        let key = self.name.to_owned();
+        let wrong = |expected: &'static str| EnvError::ConfigType { key: key.clone(), expected, got: value.describe() };
+        match (&self.kind, value) {
+            (KeyKind::Number { min, max, .. }, Value::Number(_) | Value::Integer(_)) => {
+                let v = match value {
+                    Value::Number(v) => *v,
+                    Value::Integer(v) => *v as f64,
+                    _ => unreachable!(),
+                };
+                if !v.is_finite() || v < *min || v > *max {
+                    return Err(EnvError::ConfigRange { key, value: v, min: *min, max: *max });
+                }
+                Ok(Value::Number(v))
+            }
+            (KeyKind::Number { .. }, _) => Err(wrong("a number")),
+            (KeyKind::Integer { min, max, .. }, Value::Integer(v)) => {
+                if v < min || v > max {
+                    return Err(EnvError::ConfigRange { key, value: *v as f64, min: *min as f64, max: *max as f64 });
+                }
+                Ok(Value::Integer(*v))
+            }
+            (KeyKind::Integer { .. }, _) => Err(wrong("an integer")),
+            (KeyKind::Choice { choices, .. }, Value::Text(t)) => {
+                if !choices.contains(&t.as_str()) {
+                    return Err(EnvError::ConfigChoice {
+                        key,
+                        value: t.clone(),
+                        choices: choices.iter().map(|c| (*c).to_owned()).collect(),
+                    });
+                }
+                Ok(Value::Text(t.clone()))
+            }
+            (KeyKind::Choice { .. }, _) => Err(wrong("a string (choice)")),
+            (KeyKind::Flag { .. }, Value::Flag(b)) => Ok(Value::Flag(*b)),
+            (KeyKind::Flag { .. }, _) => Err(wrong("a bool")),
+        }
+    }
+}
+
+/// The keys an environment accepts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigSchema {
+    /// The environment id (for error messages).
+    pub env: &'static str,
+    /// Every key, in documentation order.
+    pub keys: Vec<ConfigKey>,
+}
+
+impl ConfigSchema {
+    /// Validates `overrides` and fills in defaults. Fails on the first
+    /// unknown key, wrong type or out-of-range value (keys in sorted order).
+    pub fn resolve(&self, overrides: &Overrides) -> Result<Config, EnvError> {
+        let mut values: BTreeMap<String, Value> =
+            self.keys.iter().map(|k| (k.name.to_owned(), k.default_value())).collect();
+        for (name, value) in overrides {
+            let key = self.keys.iter().find(|k| k.name == name).ok_or_else(|| EnvError::UnknownConfigKey {
+                env: self.env.to_owned(),
+                key: name.clone(),
+                known: self.keys.iter().map(|k| k.name.to_owned()).collect(),
+            })?;
+            values.insert(name.clone(), key.validate(value)?);
+        }
+        Ok(Config { values })
+    }
+}
+
+/// A validated configuration: every key of the schema, defaults filled in.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct Config {
+    values: BTreeMap<String, Value>,
+}
+
+impl Config {
+    /// All values, by key.
+    pub fn values(&self) -> &BTreeMap<String, Value> {
+        &self.values
+    }
+
+    fn get(&self, key: &str) -> &Value {
+        // Resolved configs hold every schema key; a miss is a bug in an env.
+        self.values.get(key).unwrap_or_else(|| panic!("config key {key:?} is not in the schema"))
+    }
+
+    /// A number key's value.
+    pub fn number(&self, key: &str) -> f64 {
+        match self.get(key) {
+            Value::Number(v) => *v,
+            Value::Integer(v) => *v as f64,
+            other => panic!("config key {key:?} is not a number: {other:?}"),
+        }
+    }
+
+    /// An integer key's value.
+    pub fn integer(&self, key: &str) -> i64 {
+        match self.get(key) {
+            Value::Integer(v) => *v,
+            other => panic!("config key {key:?} is not an integer: {other:?}"),
+        }
+    }
+
+    /// A choice key's value.
+    pub fn choice(&self, key: &str) -> &str {
+        match self.get(key) {
+            Value::Text(v) => v,
+            other => panic!("config key {key:?} is not a choice: {other:?}"),
+        }
+    }
+
+    /// A boolean key's value.
+    pub fn flag(&self, key: &str) -> bool {
+        match self.get(key) {
+            Value::Flag(v) => *v,
+            other => panic!("config key {key:?} is not a bool: {other:?}"),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn schema() -> ConfigSchema {
+        ConfigSchema {
+            env: "t",
+            keys: vec![
+                ConfigKey::number("gain", "g", 1.0, 0.0, 2.0),
+                ConfigKey::integer("steps", "s", 10, 1, 100),
+                ConfigKey::choice("mode", "m", "a", &["a", "b"]),
+                ConfigKey::flag("on", "o", true),
+            ],
+        }
+    }
+
+    #[test]
+    fn defaults_fill_in_and_integers_widen_to_numbers() {
+        let mut o = Overrides::new();
+        o.insert("gain".into(), Value::Integer(2));
+        let c = schema().resolve(&o).unwrap();
+        assert_eq!(c.number("gain"), 2.0);
+        assert_eq!(c.integer("steps"), 10);
+        assert_eq!(c.choice("mode"), "a");
+        assert!(c.flag("on"));
+    }
+
+    #[test]
+    fn errors_name_key_value_and_bound() {
+        let s = schema();
+        let one = |k: &str, v: Value| s.resolve(&Overrides::from([(k.to_owned(), v)])).unwrap_err().to_string();
+        assert_eq!(one("gain", Value::Number(3.5)), "config.gain: value 3.5 is outside the allowed range [0, 2]");
+        assert_eq!(
+            one("gain", Value::Number(f64::NAN)),
+            "config.gain: value NaN is outside the allowed range [0, 2]"
+        );
+        assert_eq!(one("steps", Value::Number(1.5)), "config.steps: expected an integer, got number 1.5");
+        assert_eq!(one("steps", Value::Integer(0)), "config.steps: value 0 is outside the allowed range [1, 100]");
+        assert_eq!(one("mode", Value::Text("c".into())), r#"config.mode: "c" is not one of ["a", "b"]"#);
+        assert_eq!(one("on", Value::Integer(1)), "config.on: expected a bool, got integer 1");
+        let e = one("nope", Value::Flag(true));
+        assert!(e.contains("unknown key \"nope\"") && e.contains("\"gain\""), "{e}");
+    }
+}

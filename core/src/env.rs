@@ -1,0 +1,82 @@
+//! The environment trait and the catalog of hosted environments.
+
+use std::sync::Arc;
+
+use crate::config::{Config, ConfigSchema, Overrides};
+use crate::error::EnvError;
+use crate::rng::Rng;
+use crate::spec::EnvSpec;
+
+/// What one step of one env copy produced besides its observation and info.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition {
+    /// Reward of the step.
+    pub reward: f32,
+    /// The episode reached a terminal state.
+    pub terminated: bool,
+    /// The episode was cut off (time limit).
+    pub truncated: bool,
+}
+
+/// One copy of an environment. Actions passed to [`Env::step`] have already
+/// been checked against the spec (right length, finite, within bounds).
+pub trait Env: Send + std::fmt::Debug {
+    /// The specs of this copy.
+    fn spec(&self) -> &EnvSpec;
+    /// Starts a new episode, drawing any randomness from `rng`, and writes
+    /// the first observation and info.
+    fn reset(&mut self, rng: &mut Rng, obs: &mut [f32], info: &mut [f32]);
+    /// Advances one control step.
+    fn step(&mut self, action: &[f32], rng: &mut Rng, obs: &mut [f32], info: &mut [f32]) -> Transition;
+}
+
+/// An environment family: its id, config schema and a constructor.
+pub trait EnvKind: Send + Sync + std::fmt::Debug {
+    /// The env id, e.g. "figure-eight".
+    fn id(&self) -> &'static str;
+    /// One paragraph on what it is.
+    fn description(&self) -> &'static str;
+    /// The config keys it accepts.
+    fn schema(&self) -> &ConfigSchema;
+    /// Builds one copy for a resolved config.
+    fn make(&self, config: &Config) -> Result<Box<dyn Env>, EnvError>;
+}
+
+/// Validates overrides against a kind and returns the config and its specs.
+pub fn describe(kind: &dyn EnvKind, overrides: &Overrides) -> Result<(Config, EnvSpec), EnvError> {
+    let config = kind.schema().resolve(overrides)?;
+    let spec = kind.make(&config)?.spec().clone();
+    Ok((config, spec))
+}
+
+/// The set of hosted environments, sorted by id.
+#[derive(Debug, Clone)]
+pub struct Catalog {
+    kinds: Vec<Arc<dyn EnvKind>>,
+}
+
+impl Catalog {
+    /// A catalog of the given kinds.
+    pub fn new(mut kinds: Vec<Arc<dyn EnvKind>>) -> Self {
+        kinds.sort_by_key(|k| k.id());
+        Self { kinds }
+    }
+
+    /// Every environment pmtg ships.
+    pub fn standard() -> Self {
+        Self::new(vec![Arc::new(crate::envs::figure_eight::FigureEightKind::new())])
+    }
+
+    /// All kinds, sorted by id.
+    pub fn kinds(&self) -> &[Arc<dyn EnvKind>] {
+        &self.kinds
+    }
+
+    /// The kind with `id`, or NOT_FOUND listing the known ids.
+    pub fn get(&self, id: &str) -> Result<&Arc<dyn EnvKind>, EnvError> {
+        self.kinds.iter().find(|k| k.id() == id).ok_or_else(|| EnvError::UnknownEnv {
+            id: id.to_owned(),
+            known: self.kinds.iter().map(|k| k.id().to_owned()).collect(),
+        })
+    }
+}

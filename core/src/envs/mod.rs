@@ -1,0 +1,3 @@
+//! The environments pmtg hosts.
+
+pub mod figure_eight;

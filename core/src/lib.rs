@@ -1,0 +1,29 @@
+//! `pmtg-core`: the tonic-free domain of pmtg.
+//!
+//! * [`tg`]: the [`tg::TrajectoryGenerator`] trait and the trajectory generators.
+//! * [`pmtg`]: the PMTG layer (`u = u_tg + u_fb`, TG phase in the observation).
+//! * [`env`]: the [`env::Env`] trait and the [`env::Catalog`] of hosted environments.
+//! * [`session`]: batched sessions with seeding and Gymnasium-style autoreset.
+//! * [`contract`]: the generic contract every environment must pass.
+//!
+//! Nothing here knows about gRPC; the server decodes, calls and encodes.
+
+pub mod config;
+pub mod contract;
+pub mod env;
+pub mod envs;
+pub mod error;
+pub mod pmtg;
+pub mod rng;
+pub mod session;
+pub mod spec;
+pub mod tg;
+
+pub use config::{Config, ConfigKey, ConfigSchema, Overrides, Value};
+pub use env::{Catalog, Env, EnvKind, Transition};
+pub use error::EnvError;
+pub use session::{AutoresetMode, ResetOutput, SeedSpec, Session, StepOutput};
+pub use spec::{EnvSpec, TensorSpec};
+
+/// Protocol version spoken by this build ("MAJOR.MINOR").
+pub const PROTOCOL_VERSION: &str = "1.0";

@@ -1,0 +1,279 @@
+//! Batched sessions: `num_envs` independent copies of one environment,
+//! reset and stepped together, with per-copy seeded random streams and
+//! Gymnasium 1.x autoreset semantics.
+//!
+//! Every call validates all of its input before it touches any state, so a
+//! failed call leaves the session exactly as it was.
+
+use crate::config::{Config, Overrides};
+use crate::env::{Env, EnvKind};
+use crate::error::EnvError;
+use crate::rng::Rng;
+use crate::spec::EnvSpec;
+
+/// What a batch does when a copy's episode ends (Gymnasium's `AutoresetMode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AutoresetMode {
+    /// The next step resets the copy, ignoring its action (Gymnasium's default).
+    #[default]
+    NextStep,
+    /// The copy is reset within the step that ended it; the ended episode's
+    /// last observation and info are returned separately.
+    SameStep,
+    /// No autoreset: an ended copy must be reset explicitly.
+    Disabled,
+}
+
+/// How a reset seeds the copies' random streams.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum SeedSpec {
+    /// Keep each copy's stream going.
+    #[default]
+    Continue,
+    /// Copy `i` restarts from `seed + i` (wrapping).
+    Base(u64),
+    /// Copy `i` restarts from `seeds[i]`.
+    Each(Vec<u64>),
+}
+
+impl SeedSpec {
+    /// The per-copy seeds, if any, checked against the batch size.
+    pub fn per_env(&self, field: &str, num_envs: usize) -> Result<Option<Vec<u64>>, EnvError> {
+        match self {
+            SeedSpec::Continue => Ok(None),
+            SeedSpec::Base(s) => Ok(Some((0..num_envs as u64).map(|i| s.wrapping_add(i)).collect())),
+            SeedSpec::Each(v) if v.len() == num_envs => Ok(Some(v.clone())),
+            SeedSpec::Each(v) => Err(EnvError::InvalidArgument {
+                field: field.to_owned(),
+                reason: format!("got {} seeds, expected one per env (num_envs = {num_envs})", v.len()),
+            }),
+        }
+    }
+}
+
+/// Observations and infos of a reset, row-major `[num_envs, dim]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResetOutput {
+    /// `[num_envs, obs_dim]`.
+    pub observations: Vec<f32>,
+    /// `[num_envs, info_dim]`.
+    pub infos: Vec<f32>,
+}
+
+/// The result of one batched step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepOutput {
+    /// `[num_envs, obs_dim]`.
+    pub observations: Vec<f32>,
+    /// `[num_envs]`.
+    pub rewards: Vec<f32>,
+    /// `[num_envs]`, 0 or 1.
+    pub terminated: Vec<u8>,
+    /// `[num_envs]`, 0 or 1.
+    pub truncated: Vec<u8>,
+    /// `[num_envs, info_dim]`.
+    pub infos: Vec<f32>,
+    /// SAME_STEP only: `[num_envs, obs_dim]`, the ended episodes' last observations (0 elsewhere).
+    pub final_observations: Option<Vec<f32>>,
+    /// SAME_STEP only: `[num_envs, info_dim]`, the ended episodes' last infos (0 elsewhere).
+    pub final_infos: Option<Vec<f32>>,
+}
+
+#[derive(Debug)]
+struct Slot {
+    env: Box<dyn Env>,
+    rng: Rng,
+    /// The episode ended and the copy awaits its (auto)reset.
+    ended: bool,
+}
+
+/// A batch of env copies.
+#[derive(Debug)]
+pub struct Session {
+    id: String,
+    env_id: String,
+    spec: EnvSpec,
+    config: Config,
+    mode: AutoresetMode,
+    seeds: Vec<u64>,
+    slots: Vec<Slot>,
+    started: bool,
+    obs: Vec<f32>,
+    info: Vec<f32>,
+}
+
+impl Session {
+    /// Creates `seeds.len()` copies of `kind` under `overrides`; copy `i`'s
+    /// stream starts from `seeds[i]`. `id` names the session in errors.
+    pub fn new(
+        id: impl Into<String>,
+        kind: &dyn EnvKind,
+        overrides: &Overrides,
+        seeds: Vec<u64>,
+        mode: AutoresetMode,
+    ) -> Result<Self, EnvError> {
+        if seeds.is_empty() {
+            return Err(EnvError::InvalidArgument { field: "num_envs".into(), reason: "must be at least 1".into() });
+        }
+        let config = kind.schema().resolve(overrides)?;
+        let slots = seeds
+            .iter()
+            .map(|&s| Ok(Slot { env: kind.make(&config)?, rng: Rng::new(s), ended: false }))
+            .collect::<Result<Vec<_>, EnvError>>()?;
+        let spec = slots[0].env.spec().clone();
+        let n = slots.len();
+        Ok(Self {
+            id: id.into(),
+            env_id: kind.id().to_owned(),
+            obs: vec![0.0; n * spec.observation.dim()],
+            info: vec![0.0; n * spec.info_keys.len()],
+            spec,
+            config,
+            mode,
+            seeds,
+            slots,
+            started: false,
+        })
+    }
+
+    /// The session id.
+    pub fn id(&self) -> &str {
+        &self.id
+    }
+    /// The env id.
+    pub fn env_id(&self) -> &str {
+        &self.env_id
+    }
+    /// Specs of one copy.
+    pub fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+    /// The resolved config.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+    /// Number of copies.
+    pub fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+    /// The autoreset mode.
+    pub fn autoreset_mode(&self) -> AutoresetMode {
+        self.mode
+    }
+    /// The seeds the copies started from.
+    pub fn initial_seeds(&self) -> &[u64] {
+        &self.seeds
+    }
+
+    /// Resets the copies selected by `mask` (all when `None`), reseeding them
+    /// as `seeds` says, and returns every copy's current observation and info.
+    pub fn reset(&mut self, seeds: &SeedSpec, mask: Option<&[bool]>) -> Result<ResetOutput, EnvError> {
+        let n = self.num_envs();
+        let seeds = seeds.per_env("seeds", n)?;
+        if let Some(m) = mask {
+            if m.len() != n {
+                return Err(EnvError::InvalidArgument {
+                    field: "reset_mask".into(),
+                    reason: format!("has {} entries, expected one per env (num_envs = {n})", m.len()),
+                });
+            }
+            if !self.started && !m.iter().all(|&b| b) {
+                return Err(EnvError::InvalidArgument {
+                    field: "reset_mask".into(),
+                    reason: "the first reset of a session must reset every env".into(),
+                });
+            }
+        }
+        let (od, id) = (self.spec.observation.dim(), self.spec.info_keys.len());
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            if mask.is_some_and(|m| !m[i]) {
+                continue;
+            }
+            if let Some(s) = &seeds {
+                slot.rng = Rng::new(s[i]);
+            }
+            slot.env.reset(&mut slot.rng, &mut self.obs[i * od..(i + 1) * od], &mut self.info[i * id..(i + 1) * id]);
+            slot.ended = false;
+        }
+        self.started = true;
+        Ok(ResetOutput { observations: self.obs.clone(), infos: self.info.clone() })
+    }
+
+    /// Checks a step's actions against the session without changing anything.
+    pub fn validate_actions(&self, actions: &[f32]) -> Result<(), EnvError> {
+        if !self.started {
+            return Err(EnvError::NotReset { session: self.id.clone() });
+        }
+        let spec = &self.spec.action;
+        let ad = spec.dim();
+        if actions.len() != self.num_envs() * ad {
+            return Err(EnvError::ActionShape {
+                num_envs: self.num_envs(),
+                action_dim: ad,
+                expected_bytes: self.num_envs() * ad * 4,
+                got_bytes: actions.len() * 4,
+            });
+        }
+        for (env, row) in actions.chunks_exact(ad).enumerate() {
+            for (index, &value) in row.iter().enumerate() {
+                let name = || spec.element_names[index].clone();
+                if !value.is_finite() {
+                    return Err(EnvError::NonFiniteAction { env, index, name: name(), value });
+                }
+                let (low, high) = (spec.low[index], spec.high[index]);
+                if value < low || value > high {
+                    return Err(EnvError::ActionOutOfBounds { env, index, name: name(), value, low, high });
+                }
+            }
+        }
+        if self.mode == AutoresetMode::Disabled {
+            if let Some(env) = self.slots.iter().position(|s| s.ended) {
+                return Err(EnvError::EpisodeEnded { session: self.id.clone(), env });
+            }
+        }
+        Ok(())
+    }
+
+    /// Steps every copy with its row of `actions` (`[num_envs, action_dim]`).
+    pub fn step(&mut self, actions: &[f32]) -> Result<StepOutput, EnvError> {
+        self.validate_actions(actions)?;
+        let n = self.num_envs();
+        let (od, id, ad) = (self.spec.observation.dim(), self.spec.info_keys.len(), self.spec.action.dim());
+        let same_step = self.mode == AutoresetMode::SameStep;
+        let mut out = StepOutput {
+            observations: Vec::new(),
+            rewards: vec![0.0; n],
+            terminated: vec![0; n],
+            truncated: vec![0; n],
+            infos: Vec::new(),
+            final_observations: same_step.then(|| vec![0.0; n * od]),
+            final_infos: same_step.then(|| vec![0.0; n * id]),
+        };
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            let obs = &mut self.obs[i * od..(i + 1) * od];
+            let info = &mut self.info[i * id..(i + 1) * id];
+            if slot.ended {
+                // NEXT_STEP: this step is the reset; the action is ignored.
+                slot.env.reset(&mut slot.rng, obs, info);
+                slot.ended = false;
+                continue;
+            }
+            let tr = slot.env.step(&actions[i * ad..(i + 1) * ad], &mut slot.rng, obs, info);
+            out.rewards[i] = tr.reward;
+            out.terminated[i] = u8::from(tr.terminated);
+            out.truncated[i] = u8::from(tr.truncated);
+            if tr.terminated || tr.truncated {
+                if let (Some(fo), Some(fi)) = (&mut out.final_observations, &mut out.final_infos) {
+                    fo[i * od..(i + 1) * od].copy_from_slice(obs);
+                    fi[i * id..(i + 1) * id].copy_from_slice(info);
+                    slot.env.reset(&mut slot.rng, obs, info);
+                } else {
+                    slot.ended = true;
+                }
+            }
+        }
+        out.observations = self.obs.clone();
+        out.infos = self.info.clone();
+        Ok(out)
+    }
+}
