@@ -245,10 +245,7 @@ mod tests {
         let s = schema();
         let one = |k: &str, v: Value| s.resolve(&Overrides::from([(k.to_owned(), v)])).unwrap_err().to_string();
         assert_eq!(one("gain", Value::Number(3.5)), "config.gain: value 3.5 is outside the allowed range [0, 2]");
-        assert_eq!(
-            one("gain", Value::Number(f64::NAN)),
-            "config.gain: value NaN is outside the allowed range [0, 2]"
-        );
+        assert_eq!(one("gain", Value::Number(f64::NAN)), "config.gain: value NaN is outside the allowed range [0, 2]");
         assert_eq!(one("steps", Value::Number(1.5)), "config.steps: expected an integer, got number 1.5");
         assert_eq!(one("steps", Value::Integer(0)), "config.steps: value 0 is outside the allowed range [1, 100]");
         assert_eq!(one("mode", Value::Text("c".into())), r#"config.mode: "c" is not one of ["a", "b"]"#);

@@ -30,8 +30,12 @@ pub trait Target {
         mode: AutoresetMode,
     ) -> Result<(Self::Handle, EnvSpec), Self::Error>;
     /// Resets.
-    fn reset(&mut self, h: &mut Self::Handle, seeds: &SeedSpec, mask: Option<&[bool]>)
-    -> Result<ResetOutput, Self::Error>;
+    fn reset(
+        &mut self,
+        h: &mut Self::Handle,
+        seeds: &SeedSpec,
+        mask: Option<&[bool]>,
+    ) -> Result<ResetOutput, Self::Error>;
     /// Steps.
     fn step(&mut self, h: &mut Self::Handle, actions: &[f32]) -> Result<StepOutput, Self::Error>;
 }
@@ -93,7 +97,12 @@ pub struct ContractReport {
 
 macro_rules! ensure {
     ($cond:expr, $($msg:tt)+) => {
-        if !$cond { return Err(format!($($msg)+)); }
+        {
+            let holds: bool = $cond;
+            if !holds {
+                return Err(format!($($msg)+));
+            }
+        }
     };
 }
 
@@ -157,7 +166,11 @@ fn reference_episode<T: Target>(
         first.observations.len() == spec.observation.dim() && first.infos.len() == spec.info_keys.len(),
         "reset returned the wrong shapes"
     );
-    ensure!(spec.observation.contains(&first.observations), "reset observation outside the spec: {:?}", first.observations);
+    ensure!(
+        spec.observation.contains(&first.observations),
+        "reset observation outside the spec: {:?}",
+        first.observations
+    );
     ensure!(first.infos.iter().all(|v| v.is_finite()), "reset info not finite");
     let mut arng = Rng::new(opts.seed ^ 0xA5A5);
     let mut ep = Episode { first_obs: first.observations, actions: vec![], steps: vec![], next_reset_obs: vec![] };
@@ -165,7 +178,11 @@ fn reference_episode<T: Target>(
         let a = random_action(&spec, &mut arng);
         let s = ok(t.step(&mut h, &a), "step")?;
         let k = ep.steps.len() + 1;
-        ensure!(spec.observation.contains(&s.observations), "step {k}: observation outside the spec: {:?}", s.observations);
+        ensure!(
+            spec.observation.contains(&s.observations),
+            "step {k}: observation outside the spec: {:?}",
+            s.observations
+        );
         ensure!(s.rewards.len() == 1 && s.rewards[0].is_finite(), "step {k}: bad reward {:?}", s.rewards);
         ensure!(s.infos.len() == spec.info_keys.len() && s.infos.iter().all(|v| v.is_finite()), "step {k}: bad info");
         ensure!(s.final_observations.is_none(), "step {k}: final observations outside SAME_STEP");
@@ -257,7 +274,10 @@ pub fn check<T: Target>(
             let s = ok(t.step(&mut h, &acts), "batch step")?;
             let want = &ep.steps[k];
             ensure!(bits(&s.rewards[..1]) == bits(&want.rewards), "{mode:?} step {}: reward differs", k + 1);
-            ensure!(s.terminated[0] == want.terminated[0] && s.truncated[0] == want.truncated[0], "{mode:?}: flags differ");
+            ensure!(
+                s.terminated[0] == want.terminated[0] && s.truncated[0] == want.truncated[0],
+                "{mode:?}: flags differ"
+            );
             let ended = k + 1 == n_steps;
             match mode {
                 AutoresetMode::SameStep if ended => {
@@ -267,7 +287,11 @@ pub fn check<T: Target>(
                     ensure!(bits(&fi[..want.infos.len()]) == bits(&want.infos), "SAME_STEP: final info differs");
                     ensure!(bits(&s.observations[..od]) == bits(&ep.next_reset_obs), "SAME_STEP: not reset in place");
                 }
-                _ => ensure!(bits(&s.observations[..od]) == bits(&want.observations), "{mode:?} step {}: obs differs", k + 1),
+                _ => ensure!(
+                    bits(&s.observations[..od]) == bits(&want.observations),
+                    "{mode:?} step {}: obs differs",
+                    k + 1
+                ),
             }
         }
         if mode == AutoresetMode::NextStep {
@@ -276,7 +300,10 @@ pub fn check<T: Target>(
             acts.extend_from_slice(&ep.actions[0]);
             let s = ok(t.step(&mut h, &acts), "NEXT_STEP reset step")?;
             ensure!(bits(&s.observations[..od]) == bits(&ep.next_reset_obs), "NEXT_STEP: reset observation differs");
-            ensure!(s.rewards[0] == 0.0 && s.terminated[0] == 0 && s.truncated[0] == 0, "NEXT_STEP: reset step not neutral");
+            ensure!(
+                s.rewards[0] == 0.0 && s.terminated[0] == 0 && s.truncated[0] == 0,
+                "NEXT_STEP: reset step not neutral"
+            );
         }
     }
     Ok(report)
@@ -354,13 +381,20 @@ mod tests {
             fn make(&self, _: &Config) -> Result<Box<dyn Env>, EnvError> {
                 let t = crate::spec::TensorSpec::from_elements("o", &[("v", -1.0, 1.0)]);
                 Ok(Box::new(Leaky(
-                    EnvSpec { observation: t.clone(), action: t, info_keys: vec![], max_episode_steps: 5, control_dt: 1.0 },
+                    EnvSpec {
+                        observation: t.clone(),
+                        action: t,
+                        info_keys: vec![],
+                        max_episode_steps: 5,
+                        control_dt: 1.0,
+                    },
                     0,
                 )))
             }
         }
         let catalog = Catalog::new(vec![std::sync::Arc::new(LeakyKind(ConfigSchema { env: "leaky", keys: vec![] }))]);
-        let err = check(&mut LocalTarget { catalog }, "leaky", &Overrides::new(), &ContractOptions::default()).unwrap_err();
+        let err =
+            check(&mut LocalTarget { catalog }, "leaky", &Overrides::new(), &ContractOptions::default()).unwrap_err();
         assert!(err.contains("observation outside the spec"), "{err}");
     }
 }

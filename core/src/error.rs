@@ -36,9 +36,7 @@ pub enum EnvError {
     InvalidArgument { field: String, reason: String },
 
     /// The action buffer does not have the session's shape.
-    #[error(
-        "actions: expected float32 [{num_envs}, {action_dim}] = {expected_bytes} bytes, got {got_bytes} bytes"
-    )]
+    #[error("actions: expected float32 [{num_envs}, {action_dim}] = {expected_bytes} bytes, got {got_bytes} bytes")]
     ActionShape { num_envs: usize, action_dim: usize, expected_bytes: usize, got_bytes: usize },
 
     /// An action element that is NaN or infinite.
@@ -60,7 +58,9 @@ pub enum EnvError {
     EpisodeEnded { session: String, env: usize },
 
     /// Client and server protocol majors differ.
-    #[error("client_protocol_version: {client:?} is not compatible with server protocol {server:?} (major versions differ)")]
+    #[error(
+        "client_protocol_version: {client:?} is not compatible with server protocol {server:?} (major versions differ)"
+    )]
     ProtocolMismatch { client: String, server: String },
 
     /// The session id is unknown or the session was closed.

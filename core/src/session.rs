@@ -207,12 +207,7 @@ impl Session {
         let spec = &self.spec.action;
         let ad = spec.dim();
         if actions.len() != self.num_envs() * ad {
-            return Err(EnvError::ActionShape {
-                num_envs: self.num_envs(),
-                action_dim: ad,
-                expected_bytes: self.num_envs() * ad * 4,
-                got_bytes: actions.len() * 4,
-            });
+            return Err(self.action_shape_error(actions.len() * 4));
         }
         for (env, row) in actions.chunks_exact(ad).enumerate() {
             for (index, &value) in row.iter().enumerate() {
@@ -226,10 +221,10 @@ impl Session {
                 }
             }
         }
-        if self.mode == AutoresetMode::Disabled {
-            if let Some(env) = self.slots.iter().position(|s| s.ended) {
-                return Err(EnvError::EpisodeEnded { session: self.id.clone(), env });
-            }
+        if self.mode == AutoresetMode::Disabled
+            && let Some(env) = self.slots.iter().position(|s| s.ended)
+        {
+            return Err(EnvError::EpisodeEnded { session: self.id.clone(), env });
         }
         Ok(())
     }
@@ -275,5 +270,18 @@ impl Session {
         out.observations = self.obs.clone();
         out.infos = self.info.clone();
         Ok(out)
+    }
+}
+
+impl Session {
+    /// The error for an action buffer of `got_bytes` bytes that does not fit.
+    pub fn action_shape_error(&self, got_bytes: usize) -> EnvError {
+        let ad = self.spec.action.dim();
+        EnvError::ActionShape {
+            num_envs: self.num_envs(),
+            action_dim: ad,
+            expected_bytes: self.num_envs() * ad * 4,
+            got_bytes,
+        }
     }
 }

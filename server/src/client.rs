@@ -1,0 +1,190 @@
+//! A typed Rust client for `pmtg.v1`, returning domain types.
+
+use std::time::Duration;
+
+use pmtg_core::{AutoresetMode, EnvSpec, Overrides, PROTOCOL_VERSION, ResetOutput, SeedSpec, StepOutput};
+use tokio::sync::mpsc;
+use tokio_stream::wrappers::ReceiverStream;
+use tonic::transport::{Channel, Endpoint};
+use tonic::{Status, Streaming};
+
+use crate::conversions::{autoreset_to_proto, decode_f32, encode_f32, spec_from_proto, value_to_proto};
+use crate::proto::{self, env_service_client::EnvServiceClient};
+
+fn floats(bytes: &[u8], field: &str) -> Result<Vec<f32>, Status> {
+    decode_f32(bytes).ok_or_else(|| Status::data_loss(format!("{field}: {} bytes is not a float32 array", bytes.len())))
+}
+
+fn seed_fields(seeds: &SeedSpec) -> (Option<u64>, Vec<u64>) {
+    match seeds {
+        SeedSpec::Continue => (None, vec![]),
+        SeedSpec::Base(s) => (Some(*s), vec![]),
+        SeedSpec::Each(v) => (None, v.clone()),
+    }
+}
+
+/// Builds the create request shared by the unary and streaming paths.
+pub fn create_request(
+    env_id: &str,
+    overrides: &Overrides,
+    num_envs: usize,
+    seeds: &SeedSpec,
+    mode: AutoresetMode,
+) -> proto::CreateSessionRequest {
+    let (seed, seeds) = seed_fields(seeds);
+    proto::CreateSessionRequest {
+        env_id: env_id.to_owned(),
+        config: overrides.iter().map(|(k, v)| (k.clone(), value_to_proto(v))).collect(),
+        num_envs: num_envs as u32,
+        seed,
+        seeds,
+        autoreset_mode: autoreset_to_proto(mode) as i32,
+        client_protocol_version: PROTOCOL_VERSION.to_owned(),
+    }
+}
+
+/// Decodes a step response.
+pub fn step_output(r: proto::StepResponse) -> Result<StepOutput, Status> {
+    let opt = |b: &[u8], f: &str| if b.is_empty() { Ok(None) } else { floats(b, f).map(Some) };
+    Ok(StepOutput {
+        observations: floats(&r.observations, "observations")?,
+        rewards: floats(&r.rewards, "rewards")?,
+        terminated: r.terminated,
+        truncated: r.truncated,
+        infos: floats(&r.infos, "infos")?,
+        final_observations: opt(&r.final_observations, "final_observations")?,
+        final_infos: opt(&r.final_infos, "final_infos")?,
+    })
+}
+
+/// Decodes a reset response.
+pub fn reset_output(r: proto::ResetResponse) -> Result<ResetOutput, Status> {
+    Ok(ResetOutput { observations: floats(&r.observations, "observations")?, infos: floats(&r.infos, "infos")? })
+}
+
+/// A connection to a pmtg server.
+#[derive(Debug, Clone)]
+pub struct Client {
+    inner: EnvServiceClient<Channel>,
+}
+
+impl Client {
+    /// Connects to `target` ("127.0.0.1:50051" or "http://127.0.0.1:50051").
+    pub async fn connect(target: &str) -> Result<Self, tonic::transport::Error> {
+        let uri = if target.contains("://") { target.to_owned() } else { format!("http://{target}") };
+        let channel =
+            Endpoint::from_shared(uri)?.connect_timeout(Duration::from_secs(5)).tcp_nodelay(true).connect().await?;
+        Ok(Self { inner: EnvServiceClient::new(channel) })
+    }
+
+    /// The generated client, for calls this wrapper does not cover.
+    pub fn raw(&self) -> EnvServiceClient<Channel> {
+        self.inner.clone()
+    }
+
+    /// Creates a session.
+    pub async fn create(
+        &self,
+        env_id: &str,
+        overrides: &Overrides,
+        num_envs: usize,
+        seeds: &SeedSpec,
+        mode: AutoresetMode,
+    ) -> Result<RemoteSession, Status> {
+        let mut inner = self.inner.clone();
+        let r = inner.create_session(create_request(env_id, overrides, num_envs, seeds, mode)).await?.into_inner();
+        let spec = r.spec.as_ref().and_then(spec_from_proto).ok_or_else(|| Status::data_loss("create: no spec"))?;
+        Ok(RemoteSession { inner, id: r.session_id, spec, num_envs: r.num_envs as usize, seeds: r.seeds })
+    }
+
+    /// Opens a Session stream.
+    pub async fn stream(&self) -> Result<StreamSession, Status> {
+        let (tx, rx) = mpsc::channel(16);
+        let responses = self.inner.clone().session(ReceiverStream::new(rx)).await?.into_inner();
+        Ok(StreamSession { tx, responses })
+    }
+}
+
+/// A session driven by unary calls.
+#[derive(Debug)]
+pub struct RemoteSession {
+    inner: EnvServiceClient<Channel>,
+    id: String,
+    spec: EnvSpec,
+    num_envs: usize,
+    seeds: Vec<u64>,
+}
+
+impl RemoteSession {
+    /// The session id.
+    pub fn id(&self) -> &str {
+        &self.id
+    }
+    /// Specs of one copy.
+    pub fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+    /// Number of copies.
+    pub fn num_envs(&self) -> usize {
+        self.num_envs
+    }
+    /// The seeds the copies started from.
+    pub fn seeds(&self) -> &[u64] {
+        &self.seeds
+    }
+
+    /// Resets (all copies, or those in `mask`).
+    pub async fn reset(&mut self, seeds: &SeedSpec, mask: Option<&[bool]>) -> Result<ResetOutput, Status> {
+        let (seed, seeds) = seed_fields(seeds);
+        let reset_mask = mask.map(|m| m.iter().map(|&b| u8::from(b)).collect()).unwrap_or_default();
+        let r = self
+            .inner
+            .reset(proto::ResetRequest { session_id: self.id.clone(), seed, seeds, reset_mask })
+            .await?
+            .into_inner();
+        reset_output(r)
+    }
+
+    /// Steps with `[num_envs, action_dim]` actions.
+    pub async fn step(&mut self, actions: &[f32]) -> Result<StepOutput, Status> {
+        let r = self
+            .inner
+            .step(proto::StepRequest { session_id: self.id.clone(), actions: encode_f32(actions) })
+            .await?
+            .into_inner();
+        step_output(r)
+    }
+
+    /// Closes the session.
+    pub async fn close(mut self) -> Result<(), Status> {
+        self.inner.close_session(proto::CloseSessionRequest { session_id: self.id }).await?;
+        Ok(())
+    }
+}
+
+/// A bidirectional Session stream: one response per request, in order.
+#[derive(Debug)]
+pub struct StreamSession {
+    tx: mpsc::Sender<proto::SessionRequest>,
+    responses: Streaming<proto::SessionResponse>,
+}
+
+impl StreamSession {
+    /// Sends one request and waits for its response; an `error` response
+    /// becomes an `Err(Status)`.
+    pub async fn call(
+        &mut self,
+        request: proto::session_request::Request,
+    ) -> Result<proto::session_response::Response, Status> {
+        self.tx
+            .send(proto::SessionRequest { request: Some(request) })
+            .await
+            .map_err(|_| Status::unavailable("session stream closed"))?;
+        let resp = self.responses.message().await?.ok_or_else(|| Status::unavailable("session stream ended"))?;
+        match resp.response {
+            Some(proto::session_response::Response::Error(e)) => Err(Status::new(e.code.into(), e.message)),
+            Some(r) => Ok(r),
+            None => Err(Status::data_loss("empty session response")),
+        }
+    }
+}

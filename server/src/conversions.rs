@@ -1,0 +1,203 @@
+//! Conversions between `pmtg.v1` messages and the domain, and the one
+//! exhaustive mapping of domain errors to gRPC statuses.
+
+use std::collections::{BTreeMap, HashMap};
+
+use pmtg_core::config::KeyKind;
+use pmtg_core::{AutoresetMode, ConfigKey, EnvError, EnvSpec, Overrides, TensorSpec, Value};
+use tonic::{Code, Status};
+
+use crate::proto;
+
+/// Every domain error becomes one status; the message is the error's text,
+/// which names the field, the value and the bound.
+pub(crate) fn status_of(e: EnvError) -> Status {
+    let code = match &e {
+        EnvError::UnknownEnv { .. } | EnvError::SessionNotFound { .. } => Code::NotFound,
+        EnvError::UnknownConfigKey { .. }
+        | EnvError::ConfigType { .. }
+        | EnvError::ConfigRange { .. }
+        | EnvError::ConfigChoice { .. }
+        | EnvError::ConfigInvalid { .. }
+        | EnvError::InvalidArgument { .. }
+        | EnvError::ActionShape { .. }
+        | EnvError::NonFiniteAction { .. }
+        | EnvError::ActionOutOfBounds { .. }
+        | EnvError::TooManyEnvs { .. } => Code::InvalidArgument,
+        EnvError::NotReset { .. } | EnvError::EpisodeEnded { .. } | EnvError::ProtocolMismatch { .. } => {
+            Code::FailedPrecondition
+        }
+        EnvError::TooManySessions { .. } => Code::ResourceExhausted,
+        EnvError::ShuttingDown => Code::Unavailable,
+        EnvError::Internal { .. } => Code::Internal,
+    };
+    Status::new(code, e.to_string())
+}
+
+/// Wrapper so handlers can use `?` on domain results (the orphan rule keeps
+/// `From<EnvError> for Status` out of this crate).
+#[derive(Debug)]
+pub(crate) struct ApiError(pub(crate) Status);
+
+impl From<EnvError> for ApiError {
+    fn from(e: EnvError) -> Self {
+        ApiError(status_of(e))
+    }
+}
+
+impl From<ApiError> for Status {
+    fn from(e: ApiError) -> Self {
+        e.0
+    }
+}
+
+/// Packs f32 values as little-endian bytes.
+pub fn encode_f32(values: &[f32]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(values.len() * 4);
+    for v in values {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out
+}
+
+/// Unpacks little-endian f32 values; `None` when the length is not a multiple of 4.
+pub fn decode_f32(bytes: &[u8]) -> Option<Vec<f32>> {
+    if !bytes.len().is_multiple_of(4) {
+        return None;
+    }
+    Some(bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+}
+
+pub(crate) fn value_to_proto(v: &Value) -> proto::ConfigValue {
+    use proto::config_value::Kind;
+    let kind = match v {
+        Value::Number(x) => Kind::Number(*x),
+        Value::Integer(x) => Kind::Integer(*x),
+        Value::Text(x) => Kind::Text(x.clone()),
+        Value::Flag(x) => Kind::Flag(*x),
+    };
+    proto::ConfigValue { kind: Some(kind) }
+}
+
+pub(crate) fn config_to_proto(values: &BTreeMap<String, Value>) -> HashMap<String, proto::ConfigValue> {
+    values.iter().map(|(k, v)| (k.clone(), value_to_proto(v))).collect()
+}
+
+pub(crate) fn overrides_from_proto(config: HashMap<String, proto::ConfigValue>) -> Result<Overrides, EnvError> {
+    use proto::config_value::Kind;
+    config
+        .into_iter()
+        .map(|(key, v)| {
+            let value = match v.kind {
+                Some(Kind::Number(x)) => Value::Number(x),
+                Some(Kind::Integer(x)) => Value::Integer(x),
+                Some(Kind::Text(x)) => Value::Text(x),
+                Some(Kind::Flag(x)) => Value::Flag(x),
+                None => {
+                    return Err(EnvError::ConfigType { key, expected: "a value", got: "an empty ConfigValue".into() });
+                }
+            };
+            Ok((key, value))
+        })
+        .collect()
+}
+
+fn tensor_to_proto(t: &TensorSpec) -> proto::TensorSpec {
+    proto::TensorSpec {
+        name: t.name.clone(),
+        shape: vec![t.dim() as u32],
+        dtype: proto::DataType::Float32 as i32,
+        low: t.low.clone(),
+        high: t.high.clone(),
+        element_names: t.element_names.clone(),
+    }
+}
+
+pub(crate) fn spec_to_proto(s: &EnvSpec) -> proto::EnvSpec {
+    proto::EnvSpec {
+        observation: Some(tensor_to_proto(&s.observation)),
+        action: Some(tensor_to_proto(&s.action)),
+        info_keys: s.info_keys.clone(),
+        max_episode_steps: s.max_episode_steps,
+        control_dt: s.control_dt,
+    }
+}
+
+pub(crate) fn key_to_proto(k: &ConfigKey) -> proto::ConfigKeySpec {
+    let (ty, min, max, choices) = match &k.kind {
+        KeyKind::Number { min, max, .. } => (proto::ConfigType::Number, Some(*min), Some(*max), vec![]),
+        KeyKind::Integer { min, max, .. } => (proto::ConfigType::Integer, Some(*min as f64), Some(*max as f64), vec![]),
+        KeyKind::Choice { choices, .. } => {
+            (proto::ConfigType::Choice, None, None, choices.iter().map(|c| (*c).to_owned()).collect())
+        }
+        KeyKind::Flag { .. } => (proto::ConfigType::Bool, None, None, vec![]),
+    };
+    proto::ConfigKeySpec {
+        name: k.name.to_owned(),
+        description: k.description.to_owned(),
+        r#type: ty as i32,
+        default_value: Some(value_to_proto(&k.default_value())),
+        min,
+        max,
+        choices,
+    }
+}
+
+pub(crate) fn autoreset_from_proto(v: i32) -> Result<AutoresetMode, EnvError> {
+    match proto::AutoresetMode::try_from(v) {
+        Ok(proto::AutoresetMode::Unspecified | proto::AutoresetMode::NextStep) => Ok(AutoresetMode::NextStep),
+        Ok(proto::AutoresetMode::SameStep) => Ok(AutoresetMode::SameStep),
+        Ok(proto::AutoresetMode::Disabled) => Ok(AutoresetMode::Disabled),
+        Err(_) => Err(EnvError::InvalidArgument {
+            field: "autoreset_mode".into(),
+            reason: format!("unknown value {v}; expected 0..=3 (UNSPECIFIED, NEXT_STEP, SAME_STEP, DISABLED)"),
+        }),
+    }
+}
+
+pub(crate) fn autoreset_to_proto(m: AutoresetMode) -> proto::AutoresetMode {
+    match m {
+        AutoresetMode::NextStep => proto::AutoresetMode::NextStep,
+        AutoresetMode::SameStep => proto::AutoresetMode::SameStep,
+        AutoresetMode::Disabled => proto::AutoresetMode::Disabled,
+    }
+}
+
+/// Domain specs from a proto spec (used by the Rust client).
+pub(crate) fn spec_from_proto(s: &proto::EnvSpec) -> Option<EnvSpec> {
+    let t = |t: &proto::TensorSpec| TensorSpec {
+        name: t.name.clone(),
+        low: t.low.clone(),
+        high: t.high.clone(),
+        element_names: t.element_names.clone(),
+    };
+    Some(EnvSpec {
+        observation: t(s.observation.as_ref()?),
+        action: t(s.action.as_ref()?),
+        info_keys: s.info_keys.clone(),
+        max_episode_steps: s.max_episode_steps,
+        control_dt: s.control_dt,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn f32_round_trip_and_bad_length() {
+        let v = [0.0f32, -1.5, f32::MAX, 1e-30];
+        assert_eq!(decode_f32(&encode_f32(&v)).unwrap(), v);
+        assert!(decode_f32(&[0, 1, 2]).is_none());
+        assert_eq!(encode_f32(&[1.0]), 1.0f32.to_le_bytes());
+    }
+
+    #[test]
+    fn error_codes() {
+        let nf = status_of(EnvError::SessionNotFound { id: "x".into() });
+        assert_eq!(nf.code(), Code::NotFound);
+        assert!(nf.message().contains("\"x\""));
+        assert_eq!(status_of(EnvError::TooManySessions { open: 2, limit: 2 }).code(), Code::ResourceExhausted);
+        assert_eq!(status_of(EnvError::NotReset { session: "s".into() }).code(), Code::FailedPrecondition);
+    }
+}

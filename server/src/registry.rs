@@ -1,0 +1,248 @@
+//! The open sessions of a server: limits, ids, idle reaping, and running
+//! session calls off the async runtime.
+//!
+//! Each session sits behind its own FIFO async mutex, so the requests of one
+//! session apply in arrival order while different sessions run in parallel.
+//! The domain call itself runs on tokio's blocking pool, so a heavy step
+//! never stalls the runtime's workers. A panic inside a call is caught, the
+//! session is dropped (its state may be broken), and the caller gets INTERNAL.
+
+use std::collections::HashMap;
+use std::collections::hash_map::RandomState;
+use std::hash::{BuildHasher, Hasher};
+use std::panic::AssertUnwindSafe;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use pmtg_core::{AutoresetMode, Catalog, EnvError, Overrides, SeedSpec, Session};
+use tokio::task::JoinHandle;
+
+/// Limits a server enforces.
+#[derive(Debug, Clone)]
+pub struct Limits {
+    /// Most sessions open at once across all clients.
+    pub max_sessions: usize,
+    /// Most env copies in one session.
+    pub max_envs_per_session: usize,
+    /// A session with no calls for this long is closed.
+    pub idle_timeout: Duration,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self { max_sessions: 256, max_envs_per_session: 4096, idle_timeout: Duration::from_secs(600) }
+    }
+}
+
+/// 64 bits from the OS-seeded hasher keys (no extra dependency needed).
+pub(crate) fn os_random_u64() -> u64 {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let mut h = RandomState::new().build_hasher();
+    h.write_u64(COUNTER.fetch_add(1, Ordering::Relaxed));
+    h.write_u128(Instant::now().elapsed().as_nanos());
+    h.finish()
+}
+
+#[derive(Debug)]
+pub(crate) struct Entry {
+    pub(crate) session: Arc<tokio::sync::Mutex<Session>>,
+    last_used: Mutex<Instant>,
+}
+
+impl Entry {
+    fn touch(&self) {
+        *self.last_used.lock().unwrap_or_else(|p| p.into_inner()) = Instant::now();
+    }
+    fn idle_for(&self) -> Duration {
+        self.last_used.lock().unwrap_or_else(|p| p.into_inner()).elapsed()
+    }
+}
+
+/// The session table.
+#[derive(Debug)]
+pub struct Registry {
+    catalog: Catalog,
+    limits: Limits,
+    sessions: Mutex<HashMap<String, Arc<Entry>>>,
+    shutting_down: AtomicBool,
+}
+
+/// What a create call needs.
+#[derive(Debug)]
+pub(crate) struct CreateArgs {
+    pub(crate) env_id: String,
+    pub(crate) overrides: Overrides,
+    pub(crate) num_envs: usize,
+    pub(crate) seeds: SeedSpec,
+    pub(crate) mode: AutoresetMode,
+}
+
+impl Registry {
+    /// An empty table.
+    pub fn new(catalog: Catalog, limits: Limits) -> Self {
+        Self { catalog, limits, sessions: Mutex::new(HashMap::new()), shutting_down: AtomicBool::new(false) }
+    }
+
+    fn table(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<Entry>>> {
+        self.sessions.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The hosted environments.
+    pub fn catalog(&self) -> &Catalog {
+        &self.catalog
+    }
+    /// The limits.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+    /// Number of open sessions.
+    pub fn len(&self) -> usize {
+        self.table().len()
+    }
+    /// Whether no session is open.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Refuse new sessions from now on.
+    pub fn begin_shutdown(&self) {
+        self.shutting_down.store(true, Ordering::SeqCst);
+    }
+
+    /// Drops every session.
+    pub fn close_all(&self) {
+        self.table().clear();
+    }
+
+    /// Builds and registers a session (the env construction runs on the blocking pool).
+    pub(crate) async fn create(
+        &self,
+        args: CreateArgs,
+    ) -> Result<(String, Arc<tokio::sync::Mutex<Session>>), EnvError> {
+        if self.shutting_down.load(Ordering::SeqCst) {
+            return Err(EnvError::ShuttingDown);
+        }
+        if args.num_envs == 0 {
+            return Err(EnvError::InvalidArgument { field: "num_envs".into(), reason: "must be at least 1".into() });
+        }
+        if args.num_envs > self.limits.max_envs_per_session {
+            return Err(EnvError::TooManyEnvs { requested: args.num_envs, limit: self.limits.max_envs_per_session });
+        }
+        self.check_capacity()?;
+        let kind = self.catalog.get(&args.env_id)?.clone();
+        let seeds = match args.seeds.per_env("seeds", args.num_envs)? {
+            Some(s) => s,
+            None => {
+                let base = os_random_u64();
+                (0..args.num_envs as u64).map(|i| base.wrapping_add(i)).collect()
+            }
+        };
+        let id = format!("{}-{:016x}", args.env_id, os_random_u64());
+        let sid = id.clone();
+        let session =
+            tokio::task::spawn_blocking(move || Session::new(sid, kind.as_ref(), &args.overrides, seeds, args.mode))
+                .await
+                .map_err(|e| EnvError::Internal {
+                    session: id.clone(),
+                    message: format!("session construction failed: {e}"),
+                })??;
+        let session = Arc::new(tokio::sync::Mutex::new(session));
+        let mut table = self.table();
+        // Re-check under the lock: other creates may have raced us.
+        if table.len() >= self.limits.max_sessions {
+            return Err(EnvError::TooManySessions { open: table.len(), limit: self.limits.max_sessions });
+        }
+        table.insert(id.clone(), Arc::new(Entry { session: session.clone(), last_used: Mutex::new(Instant::now()) }));
+        tracing::info!(session = %id, open = table.len(), "session created");
+        Ok((id, session))
+    }
+
+    fn check_capacity(&self) -> Result<(), EnvError> {
+        let open = self.len();
+        if open >= self.limits.max_sessions {
+            return Err(EnvError::TooManySessions { open, limit: self.limits.max_sessions });
+        }
+        Ok(())
+    }
+
+    fn entry(&self, id: &str) -> Result<Arc<Entry>, EnvError> {
+        let e = self.table().get(id).cloned().ok_or_else(|| EnvError::SessionNotFound { id: id.to_owned() })?;
+        e.touch();
+        Ok(e)
+    }
+
+    /// Closes a session.
+    pub(crate) fn close(&self, id: &str) -> Result<(), EnvError> {
+        let removed = self.table().remove(id);
+        match removed {
+            Some(_) => {
+                tracing::info!(session = %id, "session closed");
+                Ok(())
+            }
+            None => Err(EnvError::SessionNotFound { id: id.to_owned() }),
+        }
+    }
+
+    /// Runs `f` on session `id`: in order with the session's other calls, on
+    /// the blocking pool, with panics turned into INTERNAL (and the session dropped).
+    pub(crate) async fn with_session<T, F>(&self, id: &str, f: F) -> Result<T, EnvError>
+    where
+        T: Send + 'static,
+        F: FnOnce(&mut Session) -> Result<T, EnvError> + Send + 'static,
+    {
+        let entry = self.entry(id)?;
+        let guard = entry.session.clone().lock_owned().await;
+        let result = tokio::task::spawn_blocking(move || {
+            let mut guard = guard;
+            std::panic::catch_unwind(AssertUnwindSafe(|| f(&mut guard)))
+        })
+        .await;
+        entry.touch();
+        let internal = |message: String| {
+            tracing::error!(session = %id, %message, "session call failed; session dropped");
+            self.table().remove(id);
+            EnvError::Internal { session: id.to_owned(), message }
+        };
+        match result {
+            Ok(Ok(r)) => r,
+            Ok(Err(panic)) => {
+                let msg = panic
+                    .downcast_ref::<&str>()
+                    .map(|s| (*s).to_owned())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "unknown panic".into());
+                Err(internal(format!("env step panicked: {msg}")))
+            }
+            Err(join) => Err(internal(format!("blocking task failed: {join}"))),
+        }
+    }
+
+    /// Closes sessions idle for longer than the timeout; returns how many.
+    pub fn reap_idle(&self) -> usize {
+        let timeout = self.limits.idle_timeout;
+        let mut table = self.table();
+        let before = table.len();
+        table.retain(|id, e| {
+            // A session busy in a call holds its lock: it is not idle.
+            let idle = e.idle_for() > timeout && e.session.try_lock().is_ok();
+            if idle {
+                tracing::info!(session = %id, "session reaped after idling");
+            }
+            !idle
+        });
+        before - table.len()
+    }
+
+    /// Starts the background reaper.
+    pub fn spawn_reaper(self: Arc<Self>) -> JoinHandle<()> {
+        let period = (self.limits.idle_timeout / 4).clamp(Duration::from_millis(50), Duration::from_secs(5));
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(period);
+            loop {
+                tick.tick().await;
+                self.reap_idle();
+            }
+        })
+    }
+}

@@ -1,0 +1,247 @@
+//! The `pmtg.v1.EnvService` implementation: decode, call the domain, encode.
+
+use std::sync::Arc;
+
+use pmtg_core::{PROTOCOL_VERSION, SeedSpec, env::describe};
+use tokio::sync::mpsc;
+use tokio_stream::wrappers::ReceiverStream;
+use tonic::{Request, Response, Status, Streaming};
+
+use crate::conversions::{
+    ApiError, autoreset_from_proto, autoreset_to_proto, config_to_proto, encode_f32, key_to_proto,
+    overrides_from_proto, spec_to_proto,
+};
+use crate::proto::{self, env_service_server::EnvService};
+use crate::registry::{CreateArgs, Registry};
+use pmtg_core::EnvError;
+
+#[derive(Debug, Clone)]
+pub(crate) struct EnvServiceImpl {
+    registry: Arc<Registry>,
+}
+
+fn seed_spec(seed: Option<u64>, seeds: Vec<u64>) -> Result<SeedSpec, EnvError> {
+    match (seed, seeds.is_empty()) {
+        (Some(_), false) => Err(EnvError::InvalidArgument {
+            field: "seed".into(),
+            reason: "seed and seeds are mutually exclusive; set one".into(),
+        }),
+        (Some(s), true) => Ok(SeedSpec::Base(s)),
+        (None, false) => Ok(SeedSpec::Each(seeds)),
+        (None, true) => Ok(SeedSpec::Continue),
+    }
+}
+
+fn major(v: &str) -> &str {
+    v.split('.').next().unwrap_or(v)
+}
+
+impl EnvServiceImpl {
+    pub(crate) fn new(registry: Arc<Registry>) -> Self {
+        Self { registry }
+    }
+
+    fn describe_all(&self) -> Result<proto::ListEnvsResponse, ApiError> {
+        let envs = self
+            .registry
+            .catalog()
+            .kinds()
+            .iter()
+            .map(|kind| {
+                let (_, spec) = describe(kind.as_ref(), &Default::default())?;
+                Ok(proto::EnvDescription {
+                    id: kind.id().to_owned(),
+                    description: kind.description().to_owned(),
+                    config_keys: kind.schema().keys.iter().map(key_to_proto).collect(),
+                    default_spec: Some(spec_to_proto(&spec)),
+                })
+            })
+            .collect::<Result<Vec<_>, EnvError>>()?;
+        Ok(proto::ListEnvsResponse { envs })
+    }
+
+    async fn do_describe(&self, req: proto::DescribeEnvRequest) -> Result<proto::DescribeEnvResponse, ApiError> {
+        let kind = self.registry.catalog().get(&req.env_id)?.clone();
+        let overrides = overrides_from_proto(req.config)?;
+        let (config, spec) = tokio::task::spawn_blocking(move || describe(kind.as_ref(), &overrides))
+            .await
+            .map_err(|e| EnvError::Internal { session: "-".into(), message: e.to_string() })??;
+        Ok(proto::DescribeEnvResponse { spec: Some(spec_to_proto(&spec)), config: config_to_proto(config.values()) })
+    }
+
+    async fn do_create(
+        &self,
+        req: proto::CreateSessionRequest,
+    ) -> Result<(String, proto::CreateSessionResponse), ApiError> {
+        if !req.client_protocol_version.is_empty() && major(&req.client_protocol_version) != major(PROTOCOL_VERSION) {
+            return Err(EnvError::ProtocolMismatch {
+                client: req.client_protocol_version,
+                server: PROTOCOL_VERSION.to_owned(),
+            }
+            .into());
+        }
+        let args = CreateArgs {
+            env_id: req.env_id,
+            overrides: overrides_from_proto(req.config)?,
+            num_envs: req.num_envs.max(1) as usize,
+            seeds: seed_spec(req.seed, req.seeds)?,
+            mode: autoreset_from_proto(req.autoreset_mode)?,
+        };
+        let (id, session) = self.registry.create(args).await?;
+        let s = session.lock().await;
+        let resp = proto::CreateSessionResponse {
+            session_id: id.clone(),
+            protocol_version: PROTOCOL_VERSION.to_owned(),
+            spec: Some(spec_to_proto(s.spec())),
+            num_envs: s.num_envs() as u32,
+            autoreset_mode: autoreset_to_proto(s.autoreset_mode()) as i32,
+            config: config_to_proto(s.config().values()),
+            seeds: s.initial_seeds().to_vec(),
+        };
+        Ok((id, resp))
+    }
+
+    async fn do_reset(&self, req: proto::ResetRequest) -> Result<proto::ResetResponse, ApiError> {
+        let seeds = seed_spec(req.seed, req.seeds)?;
+        let mask: Option<Vec<bool>> =
+            (!req.reset_mask.is_empty()).then(|| req.reset_mask.iter().map(|&b| b != 0).collect());
+        let out = self.registry.with_session(&req.session_id, move |s| s.reset(&seeds, mask.as_deref())).await?;
+        Ok(proto::ResetResponse { observations: encode_f32(&out.observations), infos: encode_f32(&out.infos) })
+    }
+
+    async fn do_step(&self, req: proto::StepRequest) -> Result<proto::StepResponse, ApiError> {
+        let bytes = req.actions;
+        let out = self
+            .registry
+            .with_session(&req.session_id, move |s| {
+                let actions = crate::decode_f32(&bytes).ok_or_else(|| s.action_shape_error(bytes.len()))?;
+                s.step(&actions)
+            })
+            .await?;
+        Ok(proto::StepResponse {
+            observations: encode_f32(&out.observations),
+            rewards: encode_f32(&out.rewards),
+            terminated: out.terminated,
+            truncated: out.truncated,
+            infos: encode_f32(&out.infos),
+            final_observations: out.final_observations.as_deref().map(encode_f32).unwrap_or_default(),
+            final_infos: out.final_infos.as_deref().map(encode_f32).unwrap_or_default(),
+        })
+    }
+
+    fn do_close(&self, req: proto::CloseSessionRequest) -> Result<proto::CloseSessionResponse, ApiError> {
+        self.registry.close(&req.session_id)?;
+        Ok(proto::CloseSessionResponse {})
+    }
+
+    /// One request of a Session stream; sessions it creates are recorded in `owned`.
+    async fn stream_request(&self, req: proto::SessionRequest, owned: &mut Vec<String>) -> proto::SessionResponse {
+        use proto::session_request::Request as Rq;
+        use proto::session_response::Response as Rs;
+        let result = match req.request {
+            Some(Rq::Create(r)) => self.do_create(r).await.map(|(id, resp)| {
+                owned.push(id);
+                Rs::Create(resp)
+            }),
+            Some(Rq::Reset(r)) => self.do_reset(r).await.map(Rs::Reset),
+            Some(Rq::Step(r)) => self.do_step(r).await.map(Rs::Step),
+            Some(Rq::Close(r)) => {
+                owned.retain(|id| *id != r.session_id);
+                self.do_close(r).map(Rs::Close)
+            }
+            None => Err(ApiError(Status::invalid_argument("request: no request set (create, reset, step or close)"))),
+        };
+        let response = result.unwrap_or_else(|ApiError(status)| {
+            Rs::Error(proto::Error { code: status.code() as i32, message: status.message().to_owned() })
+        });
+        proto::SessionResponse { response: Some(response) }
+    }
+}
+
+#[tonic::async_trait]
+impl EnvService for EnvServiceImpl {
+    async fn get_server_info(
+        &self,
+        _: Request<proto::GetServerInfoRequest>,
+    ) -> Result<Response<proto::GetServerInfoResponse>, Status> {
+        let l = self.registry.limits();
+        Ok(Response::new(proto::GetServerInfoResponse {
+            protocol_version: PROTOCOL_VERSION.to_owned(),
+            server_version: env!("CARGO_PKG_VERSION").to_owned(),
+            max_sessions: l.max_sessions as u32,
+            max_envs_per_session: l.max_envs_per_session as u32,
+            idle_timeout_seconds: l.idle_timeout.as_secs_f64(),
+        }))
+    }
+
+    async fn list_envs(&self, _: Request<proto::ListEnvsRequest>) -> Result<Response<proto::ListEnvsResponse>, Status> {
+        Ok(Response::new(self.describe_all()?))
+    }
+
+    async fn describe_env(
+        &self,
+        request: Request<proto::DescribeEnvRequest>,
+    ) -> Result<Response<proto::DescribeEnvResponse>, Status> {
+        Ok(Response::new(self.do_describe(request.into_inner()).await?))
+    }
+
+    async fn create_session(
+        &self,
+        request: Request<proto::CreateSessionRequest>,
+    ) -> Result<Response<proto::CreateSessionResponse>, Status> {
+        Ok(Response::new(self.do_create(request.into_inner()).await?.1))
+    }
+
+    async fn reset(&self, request: Request<proto::ResetRequest>) -> Result<Response<proto::ResetResponse>, Status> {
+        Ok(Response::new(self.do_reset(request.into_inner()).await?))
+    }
+
+    async fn step(&self, request: Request<proto::StepRequest>) -> Result<Response<proto::StepResponse>, Status> {
+        Ok(Response::new(self.do_step(request.into_inner()).await?))
+    }
+
+    async fn close_session(
+        &self,
+        request: Request<proto::CloseSessionRequest>,
+    ) -> Result<Response<proto::CloseSessionResponse>, Status> {
+        Ok(Response::new(self.do_close(request.into_inner())?))
+    }
+
+    type SessionStream = ReceiverStream<Result<proto::SessionResponse, Status>>;
+
+    async fn session(
+        &self,
+        request: Request<Streaming<proto::SessionRequest>>,
+    ) -> Result<Response<Self::SessionStream>, Status> {
+        let mut inbound = request.into_inner();
+        let (tx, rx) = mpsc::channel(32);
+        let this = self.clone();
+        tokio::spawn(async move {
+            let mut owned = Vec::new();
+            loop {
+                let next = tokio::select! {
+                    m = inbound.message() => m,
+                    _ = tx.closed() => break,
+                };
+                match next {
+                    Ok(Some(req)) => {
+                        let resp = this.stream_request(req, &mut owned).await;
+                        if tx.send(Ok(resp)).await.is_err() {
+                            break;
+                        }
+                    }
+                    Ok(None) => break,
+                    Err(status) => {
+                        tracing::debug!(%status, "session stream ended by an error");
+                        break;
+                    }
+                }
+            }
+            for id in owned {
+                // Already closed (or reaped) sessions are fine here.
+                let _ = this.registry.close(&id);
+            }
+        });
+        Ok(Response::new(ReceiverStream::new(rx)))
+    }
+}

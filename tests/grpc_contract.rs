@@ -1,0 +1,20 @@
+//! The environment contract through the real server and client, for every
+//! environment and controller, and remote == in-process, bit for bit.
+
+use pmtg_core::Catalog;
+use pmtg_core::contract::{self, ContractOptions, LocalTarget};
+use pmtg_tests::GrpcTarget;
+
+#[test]
+fn every_env_passes_the_contract_over_grpc_and_matches_in_process() {
+    let catalog = Catalog::standard();
+    let mut remote = GrpcTarget::start();
+    let mut local = LocalTarget { catalog: catalog.clone() };
+    for (id, o) in contract::standard_cases(&catalog) {
+        let opts = ContractOptions::default();
+        let r = contract::check(&mut remote, &id, &o, &opts).unwrap_or_else(|e| panic!("{id} {o:?} over gRPC: {e}"));
+        let l = contract::check(&mut local, &id, &o, &opts).unwrap_or_else(|e| panic!("{id} {o:?} in-process: {e}"));
+        assert_eq!(r, l, "{id} {o:?}: remote and in-process episodes differ");
+        assert_eq!(r.episode_return.to_bits(), l.episode_return.to_bits());
+    }
+}

@@ -1,0 +1,127 @@
+//! Shared helpers for the integration tests: an in-process server on an
+//! ephemeral loopback port, and the contract [`Target`] over gRPC.
+
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use pmtg_core::contract::Target;
+use pmtg_core::{AutoresetMode, EnvSpec, Overrides, ResetOutput, SeedSpec, StepOutput};
+use pmtg_server::client::{Client, RemoteSession};
+use pmtg_server::{Limits, ServerConfig};
+use tokio::sync::oneshot;
+
+/// A running server; stopped when dropped.
+#[derive(Debug)]
+pub struct TestServer {
+    /// The bound address.
+    pub addr: SocketAddr,
+    stop: Option<oneshot::Sender<()>>,
+    handle: Option<tokio::task::JoinHandle<()>>,
+}
+
+impl TestServer {
+    /// Starts a server with `limits` on 127.0.0.1:0 in the current runtime.
+    pub async fn start(limits: Limits) -> Self {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind 127.0.0.1:0");
+        let addr = listener.local_addr().expect("local addr");
+        let (tx, rx) = oneshot::channel();
+        let config = ServerConfig { limits, ..ServerConfig::default() };
+        let handle = tokio::spawn(async move {
+            pmtg_server::run(
+                listener,
+                async {
+                    let _ = rx.await;
+                },
+                config,
+            )
+            .await
+            .expect("server run");
+        });
+        Self { addr, stop: Some(tx), handle: Some(handle) }
+    }
+
+    /// A connected client.
+    pub async fn client(&self) -> Client {
+        Client::connect(&self.addr.to_string()).await.expect("connect")
+    }
+
+    /// Stops the server and waits for it.
+    pub async fn stop(mut self) {
+        if let Some(tx) = self.stop.take() {
+            let _ = tx.send(());
+        }
+        if let Some(h) = self.handle.take() {
+            tokio::time::timeout(Duration::from_secs(10), h).await.expect("server stops").expect("server task");
+        }
+    }
+}
+
+impl Drop for TestServer {
+    fn drop(&mut self) {
+        if let Some(tx) = self.stop.take() {
+            let _ = tx.send(());
+        }
+    }
+}
+
+/// The contract target over gRPC: a private runtime, a server and a client.
+#[derive(Debug)]
+pub struct GrpcTarget {
+    rt: tokio::runtime::Runtime,
+    server: Option<TestServer>,
+    client: Client,
+}
+
+impl GrpcTarget {
+    /// Starts a server with default limits.
+    pub fn start() -> Self {
+        let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("runtime");
+        let (server, client) = rt.block_on(async {
+            let s = TestServer::start(Limits::default()).await;
+            let c = s.client().await;
+            (s, c)
+        });
+        Self { rt, server: Some(server), client }
+    }
+}
+
+impl Drop for GrpcTarget {
+    fn drop(&mut self) {
+        if let Some(s) = self.server.take() {
+            self.rt.block_on(s.stop());
+        }
+    }
+}
+
+impl Target for GrpcTarget {
+    type Handle = RemoteSession;
+    type Error = tonic::Status;
+    fn create(
+        &mut self,
+        env_id: &str,
+        overrides: &Overrides,
+        seeds: &[u64],
+        mode: AutoresetMode,
+    ) -> Result<(RemoteSession, EnvSpec), tonic::Status> {
+        let s = self.rt.block_on(self.client.create(
+            env_id,
+            overrides,
+            seeds.len(),
+            &SeedSpec::Each(seeds.to_vec()),
+            mode,
+        ))?;
+        let spec = s.spec().clone();
+        Ok((s, spec))
+    }
+    fn reset(
+        &mut self,
+        h: &mut RemoteSession,
+        seeds: &SeedSpec,
+        mask: Option<&[bool]>,
+    ) -> Result<ResetOutput, tonic::Status> {
+        self.rt.block_on(h.reset(seeds, mask))
+    }
+    fn step(&mut self, h: &mut RemoteSession, actions: &[f32]) -> Result<StepOutput, tonic::Status> {
+        self.rt.block_on(h.step(actions))
+    }
+}
