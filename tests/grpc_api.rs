@@ -45,7 +45,7 @@ async fn discovery_lists_envs_with_keys_and_specs() {
     let obs = spec.observation.as_ref().unwrap();
     assert_eq!(obs.shape, [4]);
     assert_eq!(obs.element_names, ["x", "y", "tg_phase_sin", "tg_phase_cos"]);
-    assert_eq!(spec.action.as_ref().unwrap().low, [-1.0, -1.0, -1.5, -1.5]);
+    assert_eq!(spec.action.as_ref().unwrap().low, [-1.0, -1.0, -1.0, -1.0]);
 
     let mut config = std::collections::HashMap::new();
     config.insert(
@@ -130,11 +130,11 @@ async fn every_error_is_a_precise_status() {
     a[5] = f32::NEG_INFINITY;
     assert_status(batch.step(&a).await, Code::InvalidArgument, &["actions[1][1]", "-inf"]);
     a[5] = 0.0;
-    a[11] = 1.6;
+    a[11] = 1.25;
     assert_status(
         batch.step(&a).await,
         Code::InvalidArgument,
-        &["actions[2][3]", "tg_amplitude_y", "1.6", "[-1.5, 1.5]"],
+        &["actions[2][3]", "tg_amplitude_y", "1.25", "[-1, 1]"],
     );
     assert_status(
         batch.reset(&SeedSpec::Continue, Some(&[true, false])).await,

@@ -35,8 +35,9 @@ pub const ID: &str = "figure-eight";
 /// Simulated seconds per step (a nominal clock: the TG frequency is
 /// `1 / (period_steps * CONTROL_DT)`).
 pub const CONTROL_DT: f64 = 0.01;
-/// Bound on the TG amplitudes `a_x`, `a_y`.
-pub const MAX_AMPLITUDE: f32 = 1.5;
+/// Bound on the TG amplitudes `a_x`, `a_y` (the target needs 0.6 and 0.9; a
+/// normalised range keeps Gymnasium's checker quiet).
+pub const MAX_AMPLITUDE: f32 = 1.0;
 
 /// The target figure-eight at `tau`.
 pub fn target(tau: f64) -> [f64; 2] {

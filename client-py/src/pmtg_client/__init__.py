@@ -1,0 +1,43 @@
+"""pmtg_client: Python client of the pmtg gRPC environment server.
+
+    import pmtg_client
+    env = pmtg_client.make("figure-eight", target="127.0.0.1:50051", seed=0, controller="pmtg")
+    venv = pmtg_client.make_vec("figure-eight", 16, target="127.0.0.1:50051", seed=0)
+    sb3_env = pmtg_client.make_sb3_vec_env("figure-eight", 16, target=...)   # needs stable-baselines3
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from . import errors
+from .connection import DEFAULT_TARGET, PROTOCOL_VERSION, Connection, EnvInfo, EnvSpec, Session, StepResult
+from .env import PmtgEnv, PmtgVectorEnv
+from .errors import (DeadlineExceededError, FailedPreconditionError, InternalServerError, InvalidArgumentError,
+                     NotFoundError, PmtgError, ProtocolError, ResourceExhaustedError, ServerUnavailableError)
+from .server import LocalServer, find_server_binary
+
+__all__ = [
+    "DEFAULT_TARGET", "PROTOCOL_VERSION", "Connection", "DeadlineExceededError", "EnvInfo", "EnvSpec",
+    "FailedPreconditionError", "InternalServerError", "InvalidArgumentError", "LocalServer", "NotFoundError",
+    "PmtgEnv", "PmtgError", "PmtgVectorEnv", "ProtocolError", "ResourceExhaustedError", "ServerUnavailableError",
+    "Session", "StepResult", "errors", "find_server_binary", "make", "make_sb3_vec_env", "make_vec",
+]
+
+
+def make(env_id: str, target: str = DEFAULT_TARGET, seed: int | None = None, **config: Any) -> PmtgEnv:
+    """A `gymnasium.Env` for one remote copy of `env_id`; `config` are the env's config keys."""
+    return PmtgEnv(env_id, target=target, seed=seed, **config)
+
+
+def make_vec(env_id: str, num_envs: int, target: str = DEFAULT_TARGET, seed: int | None = None,
+             **config: Any) -> PmtgVectorEnv:
+    """A `gymnasium.vector.VectorEnv` of `num_envs` copies stepped in one RPC."""
+    return PmtgVectorEnv(env_id, num_envs, target=target, seed=seed, **config)
+
+
+def make_sb3_vec_env(env_id: str, num_envs: int, target: str = DEFAULT_TARGET, seed: int | None = None,
+                     **config: Any):
+    """A Stable-Baselines3 `VecEnv` of `num_envs` copies (imports stable_baselines3)."""
+    from .sb3 import PmtgSB3VecEnv
+
+    return PmtgSB3VecEnv(env_id, num_envs, target=target, seed=seed, **config)

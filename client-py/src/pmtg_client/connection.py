@@ -1,0 +1,266 @@
+"""The connection layer: one gRPC channel, every call with a deadline, RPC
+errors turned into typed exceptions, arrays decoded with one np.frombuffer."""
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import grpc
+import numpy as np
+
+from . import errors
+from ._proto.pmtg.v1 import env_pb2 as pb
+from ._proto.pmtg.v1 import env_pb2_grpc as pb_grpc
+
+PROTOCOL_VERSION = "1.0"
+DEFAULT_TARGET = "127.0.0.1:50051"
+
+_AUTORESET = {
+    "next_step": pb.AUTORESET_MODE_NEXT_STEP,
+    "same_step": pb.AUTORESET_MODE_SAME_STEP,
+    "disabled": pb.AUTORESET_MODE_DISABLED,
+}
+
+
+def _config_value(key: str, value: Any) -> pb.ConfigValue:
+    # bool before int: bool is an int subclass.
+    if isinstance(value, (bool, np.bool_)):
+        return pb.ConfigValue(flag=bool(value))
+    if isinstance(value, (int, np.integer)):
+        return pb.ConfigValue(integer=int(value))
+    if isinstance(value, (float, np.floating)):
+        return pb.ConfigValue(number=float(value))
+    if isinstance(value, str):
+        return pb.ConfigValue(text=value)
+    raise TypeError(f"config.{key}: unsupported value {value!r} of type {type(value).__name__}; "
+                    "use bool, int, float or str")
+
+
+def _from_config_value(v: pb.ConfigValue) -> Any:
+    kind = v.WhichOneof("kind")
+    return getattr(v, kind) if kind else None
+
+
+def _f32(data: bytes, rows: int, cols: int | None = None) -> np.ndarray:
+    arr = np.frombuffer(data, dtype="<f4")
+    if cols is None:
+        if arr.size != rows:
+            raise errors.ProtocolError(f"expected {rows} float32 values, got {arr.size}")
+        return arr.astype(np.float32)
+    if arr.size != rows * cols:
+        raise errors.ProtocolError(f"expected float32 [{rows}, {cols}], got {arr.size} values")
+    return arr.reshape(rows, cols).astype(np.float32)
+
+
+def _flags(data: bytes, rows: int) -> np.ndarray:
+    arr = np.frombuffer(data, dtype=np.uint8)
+    if arr.size != rows:
+        raise errors.ProtocolError(f"expected {rows} flags, got {arr.size}")
+    return arr.astype(bool)
+
+
+@dataclasses.dataclass(frozen=True)
+class TensorSpec:
+    """Bounds and element names of a flat float32 vector."""
+
+    name: str
+    low: np.ndarray
+    high: np.ndarray
+    element_names: tuple[str, ...]
+
+    @property
+    def dim(self) -> int:
+        return int(self.low.size)
+
+    @classmethod
+    def from_proto(cls, t: pb.TensorSpec) -> TensorSpec:
+        return cls(t.name, np.array(t.low, dtype=np.float32), np.array(t.high, dtype=np.float32),
+                   tuple(t.element_names))
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvSpec:
+    """The specs of one env copy."""
+
+    observation: TensorSpec
+    action: TensorSpec
+    info_keys: tuple[str, ...]
+    max_episode_steps: int
+    control_dt: float
+
+    @classmethod
+    def from_proto(cls, s: pb.EnvSpec) -> EnvSpec:
+        return cls(TensorSpec.from_proto(s.observation), TensorSpec.from_proto(s.action), tuple(s.info_keys),
+                   int(s.max_episode_steps), float(s.control_dt))
+
+
+@dataclasses.dataclass(frozen=True)
+class ConfigKey:
+    """One config key of an environment."""
+
+    name: str
+    description: str
+    type: str
+    default: Any
+    min: float | None
+    max: float | None
+    choices: tuple[str, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvInfo:
+    """One hosted environment."""
+
+    id: str
+    description: str
+    config_keys: tuple[ConfigKey, ...]
+    default_spec: EnvSpec
+
+
+@dataclasses.dataclass
+class StepResult:
+    """One batched step, arrays with a leading num_envs axis."""
+
+    observations: np.ndarray
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    infos: np.ndarray
+    final_observations: np.ndarray | None
+    final_infos: np.ndarray | None
+
+
+class Session:
+    """A server-side batch of env copies."""
+
+    def __init__(self, conn: Connection, resp: pb.CreateSessionResponse):
+        self._conn = conn
+        self.id: str = resp.session_id
+        self.spec = EnvSpec.from_proto(resp.spec)
+        self.num_envs: int = int(resp.num_envs)
+        self.seeds: tuple[int, ...] = tuple(resp.seeds)
+        self.config: dict[str, Any] = {k: _from_config_value(v) for k, v in sorted(resp.config.items())}
+        self.autoreset_mode = {v: k for k, v in _AUTORESET.items()}[resp.autoreset_mode]
+        self.closed = False
+
+    def reset(self, seed: int | None = None, seeds: Sequence[int] | None = None,
+              mask: Sequence[bool] | np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Resets (all copies, or those in `mask`); returns observations [n, obs_dim] and infos [n, info_dim]."""
+        req = pb.ResetRequest(session_id=self.id)
+        if seed is not None:
+            req.seed = int(seed)
+        if seeds is not None:
+            req.seeds.extend(int(s) for s in seeds)
+        if mask is not None:
+            req.reset_mask = np.asarray(mask, dtype=bool).astype(np.uint8).tobytes()
+        r = self._conn.call("Reset", req)
+        n = self.num_envs
+        return (_f32(r.observations, n, self.spec.observation.dim), _f32(r.infos, n, len(self.spec.info_keys)))
+
+    def step(self, actions: np.ndarray) -> StepResult:
+        """Steps every copy; `actions` is float32 [num_envs, action_dim]."""
+        a = np.ascontiguousarray(actions, dtype="<f4")
+        r = self._conn.call("Step", pb.StepRequest(session_id=self.id, actions=a.tobytes()))
+        n, od, ik = self.num_envs, self.spec.observation.dim, len(self.spec.info_keys)
+        return StepResult(
+            observations=_f32(r.observations, n, od),
+            rewards=_f32(r.rewards, n),
+            terminated=_flags(r.terminated, n),
+            truncated=_flags(r.truncated, n),
+            infos=_f32(r.infos, n, ik),
+            final_observations=_f32(r.final_observations, n, od) if r.final_observations else None,
+            final_infos=_f32(r.final_infos, n, ik) if r.final_infos else None,
+        )
+
+    def close(self) -> None:
+        """Closes the session; a second close, or a server already gone, is not an error."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._conn.call("CloseSession", pb.CloseSessionRequest(session_id=self.id))
+        except (errors.NotFoundError, errors.ServerUnavailableError):
+            pass
+
+
+class Connection:
+    """A channel to one pmtg server.
+
+    Every call has a deadline (`timeout` seconds); a server that cannot be
+    reached raises ServerUnavailableError within `connect_timeout` seconds.
+    """
+
+    def __init__(self, target: str = DEFAULT_TARGET, timeout: float = 30.0, connect_timeout: float = 10.0):
+        self.target = target
+        self.timeout = timeout
+        self._channel = grpc.insecure_channel(target, options=[
+            ("grpc.enable_http_proxy", 0),
+            ("grpc.max_receive_message_length", 64 * 1024 * 1024),
+        ])
+        try:
+            grpc.channel_ready_future(self._channel).result(timeout=connect_timeout)
+        except grpc.FutureTimeoutError:
+            self._channel.close()
+            raise errors.ServerUnavailableError(
+                f"no pmtg server answered at {target} within {connect_timeout} s "
+                "(start one with `pmtg-server --listen ADDR`)") from None
+        self._stub = pb_grpc.EnvServiceStub(self._channel)
+        self.server_info = self.call("GetServerInfo", pb.GetServerInfoRequest())
+        if self.server_info.protocol_version.split(".")[0] != PROTOCOL_VERSION.split(".")[0]:
+            self.close()
+            raise errors.ProtocolError(f"server at {target} speaks protocol {self.server_info.protocol_version}, "
+                                       f"this client speaks {PROTOCOL_VERSION}")
+
+    def call(self, method: str, request: Any) -> Any:
+        """Calls one unary RPC with the deadline, mapping errors to typed exceptions."""
+        try:
+            return getattr(self._stub, method)(request, timeout=self.timeout)
+        except grpc.RpcError as e:
+            raise errors.from_rpc_error(e, self.target) from None
+
+    def list_envs(self) -> list[EnvInfo]:
+        """Every environment the server hosts."""
+        resp = self.call("ListEnvs", pb.ListEnvsRequest())
+        out = []
+        for e in resp.envs:
+            keys = tuple(
+                ConfigKey(k.name, k.description, pb.ConfigType.Name(k.type).removeprefix("CONFIG_TYPE_").lower(),
+                          _from_config_value(k.default_value), k.min if k.HasField("min") else None,
+                          k.max if k.HasField("max") else None, tuple(k.choices)) for k in e.config_keys)
+            out.append(EnvInfo(e.id, e.description, keys, EnvSpec.from_proto(e.default_spec)))
+        return out
+
+    def describe(self, env_id: str, **config: Any) -> tuple[EnvSpec, dict[str, Any]]:
+        """The specs and full config of `env_id` under `config`."""
+        req = pb.DescribeEnvRequest(env_id=env_id)
+        for k, v in config.items():
+            req.config[k].CopyFrom(_config_value(k, v))
+        r = self.call("DescribeEnv", req)
+        return EnvSpec.from_proto(r.spec), {k: _from_config_value(v) for k, v in sorted(r.config.items())}
+
+    def create_session(self, env_id: str, num_envs: int = 1, seed: int | None = None,
+                       seeds: Sequence[int] | None = None, autoreset: str = "next_step",
+                       config: Mapping[str, Any] | None = None) -> Session:
+        """Creates a session of `num_envs` copies."""
+        if autoreset not in _AUTORESET:
+            raise ValueError(f"autoreset: {autoreset!r} is not one of {sorted(_AUTORESET)}")
+        req = pb.CreateSessionRequest(env_id=env_id, num_envs=int(num_envs), autoreset_mode=_AUTORESET[autoreset],
+                                      client_protocol_version=PROTOCOL_VERSION)
+        if seed is not None:
+            req.seed = int(seed)
+        if seeds is not None:
+            req.seeds.extend(int(s) for s in seeds)
+        for k, v in (config or {}).items():
+            req.config[k].CopyFrom(_config_value(k, v))
+        return Session(self, self.call("CreateSession", req))
+
+    def close(self) -> None:
+        """Closes the channel (idempotent)."""
+        self._channel.close()
+
+    def __enter__(self) -> Connection:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,144 @@
+"""Gymnasium adapters: a single `gymnasium.Env` and a batched
+`gymnasium.vector.VectorEnv`, both backed by one server session."""
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .connection import DEFAULT_TARGET, Connection, EnvSpec, Session
+
+
+def box(spec_low: np.ndarray, spec_high: np.ndarray) -> gym.spaces.Box:
+    """A float32 Box with the server's per-element bounds."""
+    return gym.spaces.Box(low=spec_low.astype(np.float32), high=spec_high.astype(np.float32), dtype=np.float32)
+
+
+class _Remote:
+    """Owns (or borrows) a connection and one session."""
+
+    def _open(self, env_id: str, num_envs: int, target: str, seed: int | None, timeout: float,
+              connection: Connection | None, autoreset: str, config: dict[str, Any]) -> Session:
+        self._owns_connection = connection is None
+        self._conn = connection or Connection(target, timeout=timeout)
+        try:
+            return self._conn.create_session(env_id, num_envs=num_envs, seed=seed, autoreset=autoreset,
+                                             config=config)
+        except BaseException:
+            if self._owns_connection:
+                self._conn.close()
+            raise
+
+    def _close_remote(self) -> None:
+        session = getattr(self, "_session", None)
+        if session is not None:
+            session.close()
+        if getattr(self, "_owns_connection", False):
+            self._conn.close()
+            self._owns_connection = False
+
+
+class PmtgEnv(_Remote, gym.Env):
+    """One remote env copy as a `gymnasium.Env`.
+
+    `seed` seeds the session at creation (the first unseeded reset uses it);
+    `reset(seed=s)` reseeds. Info is a dict of the server's named floats.
+    Stepping after an episode ended, before reset, raises FailedPreconditionError.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}
+
+    def __init__(self, env_id: str, target: str = DEFAULT_TARGET, seed: int | None = None, *,
+                 timeout: float = 30.0, connection: Connection | None = None, **config: Any):
+        self._session = self._open(env_id, 1, target, seed, timeout, connection, "disabled", config)
+        self.env_id = env_id
+        self.pmtg_spec: EnvSpec = self._session.spec
+        self.config = self._session.config
+        self.observation_space = box(self.pmtg_spec.observation.low, self.pmtg_spec.observation.high)
+        self.action_space = box(self.pmtg_spec.action.low, self.pmtg_spec.action.high)
+        self.render_mode = None
+        self._keys = self.pmtg_spec.info_keys
+
+    def _info(self, row: np.ndarray) -> dict[str, float]:
+        return {k: float(v) for k, v in zip(self._keys, row)}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        obs, infos = self._session.reset(seed=seed)
+        return obs[0], self._info(infos[0])
+
+    def step(self, action: Any):
+        a = np.asarray(action, dtype=np.float32).reshape(1, -1)
+        r = self._session.step(a)
+        return (r.observations[0], float(r.rewards[0]), bool(r.terminated[0]), bool(r.truncated[0]),
+                self._info(r.infos[0]))
+
+    def close(self) -> None:
+        self._close_remote()
+        super().close()
+
+
+class PmtgVectorEnv(_Remote, VectorEnv):
+    """`num_envs` remote copies stepped in one RPC, as a Gymnasium 1.x VectorEnv.
+
+    `autoreset_mode` is "next_step" (Gymnasium's default) or "same_step"
+    (final observation and info in `infos["final_obs"]` / `infos["final_info"]`).
+    Infos are dicts of arrays with `_key` masks, as Gymnasium's vector envs give.
+    """
+
+    def __init__(self, env_id: str, num_envs: int, target: str = DEFAULT_TARGET, seed: int | None = None, *,
+                 autoreset_mode: str = "next_step", timeout: float = 30.0, connection: Connection | None = None,
+                 **config: Any):
+        if autoreset_mode not in ("next_step", "same_step"):
+            raise ValueError(f"autoreset_mode: {autoreset_mode!r} is not 'next_step' or 'same_step'")
+        self._session = self._open(env_id, num_envs, target, seed, timeout, connection, autoreset_mode, config)
+        self.env_id = env_id
+        self.num_envs = num_envs
+        self.pmtg_spec: EnvSpec = self._session.spec
+        self.config = self._session.config
+        self.metadata = {
+            "render_modes": [],
+            "autoreset_mode": AutoresetMode.NEXT_STEP if autoreset_mode == "next_step" else AutoresetMode.SAME_STEP,
+        }
+        self.render_mode = None
+        self.single_observation_space = box(self.pmtg_spec.observation.low, self.pmtg_spec.observation.high)
+        self.single_action_space = box(self.pmtg_spec.action.low, self.pmtg_spec.action.high)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._keys = self.pmtg_spec.info_keys
+        self._all = np.ones(num_envs, dtype=bool)
+
+    def _infos(self, table: np.ndarray, mask: np.ndarray | None = None) -> dict[str, Any]:
+        m = self._all if mask is None else mask
+        out: dict[str, Any] = {}
+        for j, k in enumerate(self._keys):
+            out[k] = table[:, j].astype(np.float64)
+            out[f"_{k}"] = m.copy()
+        return out
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if isinstance(seed, (list, tuple, np.ndarray)):
+            obs, infos = self._session.reset(seeds=[int(s) for s in seed])
+        else:
+            obs, infos = self._session.reset(seed=seed)
+        return obs, self._infos(infos)
+
+    def step(self, actions: Any):
+        r = self._session.step(np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1))
+        infos = self._infos(r.infos)
+        if r.final_observations is not None:
+            ended = r.terminated | r.truncated
+            if ended.any():
+                final_obs = np.full(self.num_envs, None, dtype=object)
+                for i in np.flatnonzero(ended):
+                    final_obs[i] = r.final_observations[i]
+                infos["final_obs"], infos["_final_obs"] = final_obs, ended
+                infos["final_info"], infos["_final_info"] = self._infos(r.final_infos, ended), ended
+        return r.observations, r.rewards.astype(np.float64), r.terminated, r.truncated, infos
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._close_remote()

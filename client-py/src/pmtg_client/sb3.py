@@ -1,0 +1,93 @@
+"""A Stable-Baselines3 `VecEnv` backed by one batched server session.
+
+SB3 does not take Gymnasium vector envs; this adapter implements SB3's own
+VecEnv contract: same-step autoreset with `infos[i]["terminal_observation"]`
+and `infos[i]["TimeLimit.truncated"]`, seeds set by `seed()` applied at the
+next `reset()`, and all envs stepped in one RPC. Importing this module
+imports stable_baselines3 (and so torch); the rest of pmtg_client does not.
+"""
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+from .connection import DEFAULT_TARGET, Connection
+from .env import _Remote, box
+
+
+class PmtgSB3VecEnv(_Remote, VecEnv):
+    """`num_envs` remote copies as an SB3 VecEnv (one RPC per step for all)."""
+
+    def __init__(self, env_id: str, num_envs: int, target: str = DEFAULT_TARGET, seed: int | None = None, *,
+                 timeout: float = 30.0, connection: Connection | None = None, **config: Any):
+        self._session = self._open(env_id, num_envs, target, seed, timeout, connection, "same_step", config)
+        self.env_id = env_id
+        self.pmtg_spec = self._session.spec
+        self.config = self._session.config
+        self.render_mode = None
+        self._keys = self.pmtg_spec.info_keys
+        self._actions: np.ndarray | None = None
+        super().__init__(num_envs, box(self.pmtg_spec.observation.low, self.pmtg_spec.observation.high),
+                         box(self.pmtg_spec.action.low, self.pmtg_spec.action.high))
+
+    def _info_dicts(self, table: np.ndarray) -> list[dict[str, Any]]:
+        return [{k: float(v) for k, v in zip(self._keys, row)} for row in table]
+
+    def reset(self) -> np.ndarray:
+        seeds = self._seeds
+        if any(s is not None for s in seeds):
+            if any(s is None for s in seeds):
+                raise ValueError("seed(): either every env gets a seed or none does")
+            obs, infos = self._session.reset(seeds=[int(s) for s in seeds])
+        else:
+            obs, infos = self._session.reset()
+        self.reset_infos = self._info_dicts(infos)
+        self._reset_seeds()
+        self._reset_options()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+
+    def step_wait(self):
+        assert self._actions is not None, "step_async must be called before step_wait"
+        r = self._session.step(self._actions)
+        self._actions = None
+        dones = r.terminated | r.truncated
+        infos = self._info_dicts(r.infos)
+        for i in np.flatnonzero(dones):
+            assert r.final_observations is not None and r.final_infos is not None
+            infos[i] = {k: float(v) for k, v in zip(self._keys, r.final_infos[i])}
+            infos[i]["terminal_observation"] = r.final_observations[i]
+            infos[i]["TimeLimit.truncated"] = bool(r.truncated[i] and not r.terminated[i])
+            self.reset_infos[i] = {k: float(v) for k, v in zip(self._keys, r.infos[i])}
+        return r.observations, r.rewards, dones, infos
+
+    def close(self) -> None:
+        self._close_remote()
+
+    def _indices(self, indices: VecEnvIndices) -> Sequence[int]:
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, int):
+            return [indices]
+        return list(indices)
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [getattr(self, attr_name) for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *args: Any, indices: VecEnvIndices = None, **kwargs: Any) -> list[Any]:
+        raise NotImplementedError(f"env_method({method_name!r}): the envs live on the server; "
+                                  "configure them through make_sb3_vec_env(**config)")
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+    def get_images(self) -> Iterable[np.ndarray | None]:
+        return [None for _ in range(self.num_envs)]

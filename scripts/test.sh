@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# The whole test suite, from a fresh clone: formatting, lints, Rust tests,
+# and the Python client's tests against the real server binary.
+# Installs what it needs itself (a Python venv in .venv with the client's
+# test extra); Rust crates come from crates.io; no system protoc is needed.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n==> %s\n' "$*"; }
+
+step "rustfmt"
+cargo fmt --all -- --check
+
+step "clippy (-D warnings)"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
+step "cargo test"
+cargo test --workspace --locked
+
+step "python venv and client"
+PY=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  "$PY" -m venv .venv
+fi
+.venv/bin/python -m pip install --quiet --upgrade pip
+.venv/bin/python -m pip install --quiet "./client-py[test]"
+
+step "pytest (client-py)"
+cargo build --locked -p pmtg-server --bin pmtg-server
+export PMTG_SERVER_BIN="$PWD/target/debug/pmtg-server"
+(cd client-py && ../.venv/bin/python -m pytest -q -p no:cacheprovider)
