@@ -131,11 +131,7 @@ async fn every_error_is_a_precise_status() {
     assert_status(batch.step(&a).await, Code::InvalidArgument, &["actions[1][1]", "-inf"]);
     a[5] = 0.0;
     a[11] = 1.25;
-    assert_status(
-        batch.step(&a).await,
-        Code::InvalidArgument,
-        &["actions[2][3]", "tg_amplitude_y", "1.25", "[-1, 1]"],
-    );
+    assert_status(batch.step(&a).await, Code::InvalidArgument, &["actions[2][3]", "tg_amplitude_y", "1.25", "[-1, 1]"]);
     assert_status(
         batch.reset(&SeedSpec::Continue, Some(&[true, false])).await,
         Code::InvalidArgument,

@@ -1,1 +1,154 @@
-fn main() {}
+//! `pmtg-bench`: throughput and latency of the figure-eight env, in-process
+//! and through the server (unary and streaming), for one env and a batch.
+//!
+//! `cargo run --release -p pmtg-server --bin pmtg-bench -- [--steps N] [--target ADDR]`
+//! Without `--target` it starts a server in this process on 127.0.0.1:0
+//! (its own runtime, so client and server do not share worker threads).
+
+use std::time::{Duration, Instant};
+
+use clap::Parser;
+use pmtg_core::{AutoresetMode, Catalog, Overrides, SeedSpec, Session, rng::Rng};
+use pmtg_server::client::{Client, create_request, step_output};
+use pmtg_server::proto::{self, session_request::Request as Rq, session_response::Response as Rs};
+use pmtg_server::{ServerConfig, encode_f32};
+
+#[derive(Debug, Parser)]
+#[command(about = "Benchmark the figure-eight env in-process and over gRPC")]
+struct Args {
+    /// Steps per measurement (single-env runs; batches run steps / 8).
+    #[arg(long, default_value_t = 20_000)]
+    steps: usize,
+    /// An already running server to measure instead of an in-process one.
+    #[arg(long)]
+    target: Option<String>,
+    /// Envs in the batched session.
+    #[arg(long, default_value_t = 64)]
+    batch: usize,
+}
+
+fn actions(n: usize, rows: usize) -> Vec<Vec<f32>> {
+    let mut r = Rng::new(1);
+    (0..n).map(|_| (0..rows * 4).map(|_| r.range(-1.0, 1.0) as f32).collect()).collect()
+}
+
+struct Stats {
+    steps_per_s: f64,
+    p50_us: f64,
+    p99_us: f64,
+}
+
+fn stats(lat: &mut [Duration], total: Duration) -> Stats {
+    lat.sort();
+    let q = |p: f64| lat[((lat.len() as f64 - 1.0) * p).round() as usize].as_secs_f64() * 1e6;
+    Stats { steps_per_s: lat.len() as f64 / total.as_secs_f64(), p50_us: q(0.50), p99_us: q(0.99) }
+}
+
+#[allow(clippy::print_stdout)]
+fn report(name: &str, envs: usize, s: &Stats) {
+    println!(
+        "{name:<34} envs {envs:>4}  {:>12.0} env-steps/s  {:>10.0} calls/s  p50 {:>8.1} us  p99 {:>8.1} us",
+        s.steps_per_s * envs as f64,
+        s.steps_per_s,
+        s.p50_us,
+        s.p99_us
+    );
+}
+
+fn in_process(steps: usize, envs: usize) -> Stats {
+    let catalog = Catalog::standard();
+    let kind = catalog.get("figure-eight").expect("figure-eight");
+    let seeds = (0..envs as u64).collect();
+    let mut s =
+        Session::new("bench", kind.as_ref(), &Overrides::new(), seeds, AutoresetMode::NextStep).expect("session");
+    s.reset(&SeedSpec::Continue, None).expect("reset");
+    let acts = actions(1024, envs);
+    let mut lat = Vec::with_capacity(steps);
+    let start = Instant::now();
+    for k in 0..steps {
+        let t = Instant::now();
+        std::hint::black_box(s.step(&acts[k % acts.len()]).expect("step"));
+        lat.push(t.elapsed());
+    }
+    stats(&mut lat, start.elapsed())
+}
+
+async fn unary(client: &Client, steps: usize, envs: usize) -> Stats {
+    let mut s = client
+        .create("figure-eight", &Overrides::new(), envs, &SeedSpec::Base(0), AutoresetMode::NextStep)
+        .await
+        .expect("create");
+    s.reset(&SeedSpec::Continue, None).await.expect("reset");
+    let acts = actions(1024, envs);
+    for a in acts.iter().take(200) {
+        s.step(a).await.expect("warm-up");
+    }
+    let mut lat = Vec::with_capacity(steps);
+    let start = Instant::now();
+    for k in 0..steps {
+        let t = Instant::now();
+        std::hint::black_box(s.step(&acts[k % acts.len()]).await.expect("step"));
+        lat.push(t.elapsed());
+    }
+    let total = start.elapsed();
+    s.close().await.expect("close");
+    stats(&mut lat, total)
+}
+
+async fn stream(client: &Client, steps: usize, envs: usize) -> Stats {
+    let mut st = client.stream().await.expect("stream");
+    let req = create_request("figure-eight", &Overrides::new(), envs, &SeedSpec::Base(0), AutoresetMode::NextStep);
+    let Rs::Create(c) = st.call(Rq::Create(req)).await.expect("create") else { panic!("create") };
+    let id = c.session_id;
+    st.call(Rq::Reset(proto::ResetRequest { session_id: id.clone(), ..Default::default() })).await.expect("reset");
+    let acts: Vec<Vec<u8>> = actions(1024, envs).iter().map(|a| encode_f32(a)).collect();
+    let step =
+        |k: usize| Rq::Step(proto::StepRequest { session_id: id.clone(), actions: acts[k % acts.len()].clone() });
+    for k in 0..200 {
+        st.call(step(k)).await.expect("warm-up");
+    }
+    let mut lat = Vec::with_capacity(steps);
+    let start = Instant::now();
+    for k in 0..steps {
+        let t = Instant::now();
+        let Rs::Step(r) = st.call(step(k)).await.expect("step") else { panic!("step") };
+        std::hint::black_box(step_output(r).expect("decode"));
+        lat.push(t.elapsed());
+    }
+    stats(&mut lat, start.elapsed())
+}
+
+#[allow(clippy::print_stdout)]
+fn main() {
+    let args = Args::parse();
+    let batch_steps = (args.steps / 8).max(100);
+    println!("pmtg-bench: figure-eight (pmtg controller), {} steps per single-env run", args.steps);
+    report("in-process", 1, &in_process(args.steps, 1));
+    report("in-process batch", args.batch, &in_process(batch_steps, args.batch));
+
+    let server_rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("rt");
+    let (target, _stop) = match &args.target {
+        Some(t) => (t.clone(), None),
+        None => {
+            let listener = server_rt.block_on(tokio::net::TcpListener::bind("127.0.0.1:0")).expect("bind");
+            let addr = listener.local_addr().expect("addr");
+            let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+            server_rt.spawn(pmtg_server::run(
+                listener,
+                async {
+                    let _ = rx.await;
+                },
+                ServerConfig::default(),
+            ));
+            (addr.to_string(), Some(tx))
+        }
+    };
+    let client_rt = tokio::runtime::Builder::new_current_thread().enable_all().build().expect("rt");
+    client_rt.block_on(async {
+        let client = Client::connect(&target).await.expect("connect");
+        report("remote unary (Rust client)", 1, &unary(&client, args.steps, 1).await);
+        report("remote stream (Rust client)", 1, &stream(&client, args.steps, 1).await);
+        report("remote unary batch (Rust client)", args.batch, &unary(&client, batch_steps, args.batch).await);
+        report("remote stream batch (Rust client)", args.batch, &stream(&client, batch_steps, args.batch).await);
+    });
+}
