@@ -29,3 +29,16 @@ step "pytest (client-py)"
 cargo build --locked -p pmtg-server --bin pmtg-server
 export PMTG_SERVER_BIN="$PWD/target/debug/pmtg-server"
 (cd client-py && ../.venv/bin/python -m pytest -q -p no:cacheprovider)
+
+# Stable-Baselines3 (torch) lives in its own venv so that the client's own
+# tests above prove they need no torch. PMTG_SKIP_SB3=1 skips this part.
+if [ "${PMTG_SKIP_SB3:-0}" != "1" ]; then
+  step "python venv with the train extra (stable-baselines3, torch)"
+  if [ ! -x .venv-train/bin/python ]; then
+    "$PY" -m venv .venv-train
+  fi
+  .venv-train/bin/python -m pip install --quiet --upgrade pip
+  .venv-train/bin/python -m pip install --quiet "./client-py[train,test]"
+  step "pytest (client-py, SB3 adapter)"
+  (cd client-py && ../.venv-train/bin/python -m pytest -q -p no:cacheprovider tests/test_sb3.py)
+fi

@@ -40,6 +40,14 @@ pub trait EnvKind: Send + Sync + std::fmt::Debug {
     fn schema(&self) -> &ConfigSchema;
     /// Builds one copy for a resolved config.
     fn make(&self, config: &Config) -> Result<Box<dyn Env>, EnvError>;
+    /// A rough upper bound on the wall time of one control step of one copy.
+    /// The server runs a call on the async runtime's worker only when
+    /// `num_envs x` this is a few microseconds (cheaper than handing it to the
+    /// blocking pool); anything heavier (physics) goes to the blocking pool.
+    /// The default is conservative: always the blocking pool.
+    fn step_cost_hint(&self) -> std::time::Duration {
+        std::time::Duration::from_millis(1)
+    }
 }
 
 /// Validates overrides against a kind and returns the config and its specs.

@@ -96,6 +96,7 @@ pub struct Session {
     config: Config,
     mode: AutoresetMode,
     seeds: Vec<u64>,
+    step_cost: std::time::Duration,
     slots: Vec<Slot>,
     started: bool,
     obs: Vec<f32>,
@@ -130,6 +131,7 @@ impl Session {
             spec,
             config,
             mode,
+            step_cost: kind.step_cost_hint() * n as u32,
             seeds,
             slots,
             started: false,
@@ -163,6 +165,10 @@ impl Session {
     /// The seeds the copies started from.
     pub fn initial_seeds(&self) -> &[u64] {
         &self.seeds
+    }
+    /// Rough wall time of one batched step (the kind's hint x num_envs).
+    pub fn step_cost_hint(&self) -> std::time::Duration {
+        self.step_cost
     }
 
     /// Resets the copies selected by `mask` (all when `None`), reseeding them

@@ -15,6 +15,7 @@ use std::time::Duration;
 
 use pmtg_core::Catalog;
 use tokio::net::TcpListener;
+use tokio_stream::StreamExt;
 use tokio_stream::wrappers::TcpListenerStream;
 
 pub use conversions::{decode_f32, encode_f32};
@@ -71,13 +72,20 @@ pub async fn run(
         reg.begin_shutdown();
         health_reporter.set_not_serving::<proto::env_service_server::EnvServiceServer<service::EnvServiceImpl>>().await;
     };
+    // Server::tcp_nodelay only applies to sockets tonic binds itself; without
+    // it here, responses of a few KB wait ~40 ms on Nagle + delayed ACK.
+    let incoming = TcpListenerStream::new(listener).map(|conn| {
+        conn.and_then(|stream| {
+            stream.set_nodelay(true)?;
+            Ok(stream)
+        })
+    });
     let result = tonic::transport::Server::builder()
-        .tcp_nodelay(true)
         .http2_keepalive_interval(Some(Duration::from_secs(30)))
         .add_service(health_service)
         .add_service(reflection)
         .add_service(env_service)
-        .serve_with_incoming_shutdown(TcpListenerStream::new(listener), shutdown)
+        .serve_with_incoming_shutdown(incoming, shutdown)
         .await;
     reaper.abort();
     registry.close_all();

@@ -18,6 +18,10 @@ use std::time::{Duration, Instant};
 use pmtg_core::{AutoresetMode, Catalog, EnvError, Overrides, SeedSpec, Session};
 use tokio::task::JoinHandle;
 
+/// Sessions whose batched step is estimated below this run on the async
+/// worker; heavier ones (physics) run on the blocking pool.
+pub const INLINE_STEP_BUDGET: Duration = Duration::from_micros(20);
+
 /// Limits a server enforces.
 #[derive(Debug, Clone)]
 pub struct Limits {
@@ -192,12 +196,18 @@ impl Registry {
         F: FnOnce(&mut Session) -> Result<T, EnvError> + Send + 'static,
     {
         let entry = self.entry(id)?;
-        let guard = entry.session.clone().lock_owned().await;
-        let result = tokio::task::spawn_blocking(move || {
-            let mut guard = guard;
-            std::panic::catch_unwind(AssertUnwindSafe(|| f(&mut guard)))
-        })
-        .await;
+        let mut guard = entry.session.clone().lock_owned().await;
+        let result = if guard.step_cost_hint() <= INLINE_STEP_BUDGET {
+            // Cheaper than the hand-off to the blocking pool (~50 us of thread
+            // wake-ups here): run on this worker, well inside tokio's budget.
+            Ok(std::panic::catch_unwind(AssertUnwindSafe(|| f(&mut guard))))
+        } else {
+            tokio::task::spawn_blocking(move || {
+                let mut guard = guard;
+                std::panic::catch_unwind(AssertUnwindSafe(|| f(&mut guard)))
+            })
+            .await
+        };
         entry.touch();
         let internal = |message: String| {
             tracing::error!(session = %id, %message, "session call failed; session dropped");

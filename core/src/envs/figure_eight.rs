@@ -112,6 +112,10 @@ impl EnvKind for FigureEightKind {
     fn make(&self, config: &Config) -> Result<Box<dyn Env>, EnvError> {
         Ok(Box::new(FigureEight::new(config)))
     }
+    fn step_cost_hint(&self) -> std::time::Duration {
+        // Measured by pmtg-bench: about 0.3 us per step in a release build.
+        std::time::Duration::from_micros(1)
+    }
 }
 
 /// One copy of the figure-eight problem.
