@@ -25,10 +25,13 @@ fi
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet "./client-py[test]"
 
-step "pytest (client-py)"
 cargo build --locked -p pmtg-server --bin pmtg-server
 export PMTG_SERVER_BIN="$PWD/target/debug/pmtg-server"
-(cd client-py && ../.venv/bin/python -m pytest -q -p no:cacheprovider)
+# The whole client suite once per transport: the Rust extension and grpcio.
+for transport in native grpcio; do
+  step "pytest (client-py, transport=$transport)"
+  (cd client-py && PMTG_TRANSPORT=$transport ../.venv/bin/python -m pytest -q -p no:cacheprovider)
+done
 
 # Stable-Baselines3 (torch) lives in its own venv so that the client's own
 # tests above prove they need no torch. PMTG_SKIP_SB3=1 skips this part.

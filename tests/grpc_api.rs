@@ -331,3 +331,40 @@ async fn health_and_reflection_are_served() {
     assert!(names.contains(&"pmtg.v1.EnvService"), "{names:?}");
     s.stop().await;
 }
+
+/// An idle open stream must not hold shutdown hostage: the server ends it
+/// with UNAVAILABLE and stops (TestServer::stop fails after 10 s otherwise).
+#[tokio::test]
+async fn shutdown_ends_idle_streams() {
+    let s = server().await;
+    let c = s.client().await;
+    let mut st = c.stream().await.unwrap();
+    let req = create_request("figure-eight", &Overrides::new(), 1, &SeedSpec::Base(0), AutoresetMode::NextStep);
+    st.call(Rq::Create(req)).await.unwrap();
+    s.stop().await;
+    let after = st.call(Rq::Close(proto::CloseSessionRequest { session_id: "x".into() })).await.unwrap_err();
+    assert_eq!(after.code(), Code::Unavailable, "{after:?}");
+}
+
+/// A batch large enough to run on the blocking pool gives the same results
+/// as the in-process session.
+#[tokio::test]
+async fn blocking_pool_batches_match_in_process() {
+    use pmtg_core::{Catalog, Session};
+    let n = 64; // 64 x the 1 us hint > the 20 us inline budget
+    let s = server().await;
+    let c = s.client().await;
+    let o = Overrides::new();
+    let mut remote = c.create("figure-eight", &o, n, &SeedSpec::Base(3), AutoresetMode::SameStep).await.unwrap();
+    let catalog = Catalog::standard();
+    let seeds = (3..3 + n as u64).collect();
+    let mut local =
+        Session::new("l", catalog.get("figure-eight").unwrap().as_ref(), &o, seeds, AutoresetMode::SameStep).unwrap();
+    assert!(local.step_cost_hint() > pmtg_server::INLINE_STEP_BUDGET);
+    assert_eq!(remote.reset(&SeedSpec::Continue, None).await.unwrap(), local.reset(&SeedSpec::Continue, None).unwrap());
+    for k in 0..600 {
+        let a: Vec<f32> = (0..n * 4).map(|i| ((i + k) as f32 * 0.37).sin()).collect();
+        assert_eq!(remote.step(&a).await.unwrap(), local.step(&a).unwrap(), "step {k}");
+    }
+    s.stop().await;
+}

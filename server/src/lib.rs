@@ -19,7 +19,7 @@ use tokio_stream::StreamExt;
 use tokio_stream::wrappers::TcpListenerStream;
 
 pub use conversions::{decode_f32, encode_f32};
-pub use registry::{Limits, Registry};
+pub use registry::{INLINE_STEP_BUDGET, Limits, Registry};
 
 /// The generated `pmtg.v1` messages, server and client.
 #[allow(missing_docs, missing_debug_implementations, clippy::all)]

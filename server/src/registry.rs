@@ -70,6 +70,7 @@ pub struct Registry {
     limits: Limits,
     sessions: Mutex<HashMap<String, Arc<Entry>>>,
     shutting_down: AtomicBool,
+    shutdown: tokio::sync::watch::Sender<bool>,
 }
 
 /// What a create call needs.
@@ -85,7 +86,13 @@ pub(crate) struct CreateArgs {
 impl Registry {
     /// An empty table.
     pub fn new(catalog: Catalog, limits: Limits) -> Self {
-        Self { catalog, limits, sessions: Mutex::new(HashMap::new()), shutting_down: AtomicBool::new(false) }
+        Self {
+            catalog,
+            limits,
+            sessions: Mutex::new(HashMap::new()),
+            shutting_down: AtomicBool::new(false),
+            shutdown: tokio::sync::watch::channel(false).0,
+        }
     }
 
     fn table(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<Entry>>> {
@@ -112,6 +119,14 @@ impl Registry {
     /// Refuse new sessions from now on.
     pub fn begin_shutdown(&self) {
         self.shutting_down.store(true, Ordering::SeqCst);
+        self.shutdown.send_replace(true);
+    }
+
+    /// Resolves once shutdown has begun (session streams end when idle).
+    pub(crate) async fn shutdown_begun(&self) {
+        let mut rx = self.shutdown.subscribe();
+        // The sender lives as long as the registry, so this only ends on `true`.
+        let _ = rx.wait_for(|&down| down).await;
     }
 
     /// Drops every session.

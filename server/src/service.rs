@@ -219,9 +219,14 @@ impl EnvService for EnvServiceImpl {
         tokio::spawn(async move {
             let mut owned = Vec::new();
             loop {
+                // Between requests only: an in-flight request always completes.
                 let next = tokio::select! {
                     m = inbound.message() => m,
                     _ = tx.closed() => break,
+                    _ = this.registry.shutdown_begun() => {
+                        let _ = tx.send(Err(Status::unavailable("server is shutting down"))).await;
+                        break;
+                    }
                 };
                 match next {
                     Ok(Some(req)) => {

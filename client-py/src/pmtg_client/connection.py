@@ -3,6 +3,7 @@ errors turned into typed exceptions, arrays decoded with one np.frombuffer."""
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -184,16 +185,32 @@ class Session:
             pass
 
 
-class Connection:
-    """A channel to one pmtg server.
+_RESPONSES = {
+    "GetServerInfo": pb.GetServerInfoResponse,
+    "ListEnvs": pb.ListEnvsResponse,
+    "DescribeEnv": pb.DescribeEnvResponse,
+    "CreateSession": pb.CreateSessionResponse,
+    "Reset": pb.ResetResponse,
+    "Step": pb.StepResponse,
+    "CloseSession": pb.CloseSessionResponse,
+}
 
-    Every call has a deadline (`timeout` seconds); a server that cannot be
-    reached raises ServerUnavailableError within `connect_timeout` seconds.
-    """
 
-    def __init__(self, target: str = DEFAULT_TARGET, timeout: float = 30.0, connect_timeout: float = 10.0):
-        self.target = target
-        self.timeout = timeout
+def _native_module():
+    try:
+        from . import _native
+    except ImportError:
+        return None
+    return _native
+
+
+class _GrpcioTransport:
+    """Unary calls through grpcio and the generated stubs."""
+
+    name = "grpcio"
+
+    def __init__(self, target: str, timeout: float, connect_timeout: float):
+        self.target, self.timeout = target, timeout
         self._channel = grpc.insecure_channel(target, options=[
             ("grpc.enable_http_proxy", 0),
             ("grpc.max_receive_message_length", 64 * 1024 * 1024),
@@ -206,18 +223,89 @@ class Connection:
                 f"no pmtg server answered at {target} within {connect_timeout} s "
                 "(start one with `pmtg-server --listen ADDR`)") from None
         self._stub = pb_grpc.EnvServiceStub(self._channel)
+
+    def call(self, method: str, request: Any) -> Any:
+        try:
+            return getattr(self._stub, method)(request, timeout=self.timeout)
+        except grpc.RpcError as e:
+            raise errors.from_rpc_error(e, self.target) from None
+
+    def close(self) -> None:
+        self._channel.close()
+
+
+class _NativeTransport:
+    """The same messages through the Rust extension `pmtg_client._native`:
+    session calls on one bidirectional stream (sessions close with it)."""
+
+    name = "native"
+
+    def __init__(self, target: str, timeout: float, connect_timeout: float, module: Any):
+        self.target, self.timeout = target, timeout
+        self._error = module.NativeRpcError
+        try:
+            self._channel = module.Channel(target, connect_timeout)
+        except module.NativeRpcError as e:
+            raise errors.ServerUnavailableError(
+                f"no pmtg server answered at {target} within {connect_timeout} s "
+                f"(start one with `pmtg-server --listen ADDR`): {e.args[1]}") from None
+
+    def call(self, method: str, request: Any) -> Any:
+        try:
+            data = self._channel.call(method, request.SerializeToString(), self.timeout)
+        except self._error as e:
+            code, message = e.args
+            raise errors.from_status(_STATUS_BY_NUMBER.get(code, grpc.StatusCode.UNKNOWN), message, self.target) from None
+        return _RESPONSES[method].FromString(data)
+
+    def close(self) -> None:
+        self._channel.close()
+
+
+_STATUS_BY_NUMBER = {c.value[0]: c for c in grpc.StatusCode}
+
+
+class Connection:
+    """A channel to one pmtg server.
+
+    Every call has a deadline (`timeout` seconds); a server that cannot be
+    reached raises ServerUnavailableError within `connect_timeout` seconds.
+
+    `transport`: "native" (the Rust extension: session calls on one stream,
+    several times faster per step), "grpcio" (pure Python, unary calls), or
+    "auto" (native when the extension is built, else grpcio). The default is
+    $PMTG_TRANSPORT, else "auto". With "native", sessions are bound to the
+    connection's stream and close when it does.
+    """
+
+    def __init__(self, target: str = DEFAULT_TARGET, timeout: float = 30.0, connect_timeout: float = 10.0,
+                 transport: str | None = None):
+        self.target = target
+        self.timeout = timeout
+        choice = transport or os.environ.get("PMTG_TRANSPORT", "auto")
+        if choice not in ("auto", "native", "grpcio"):
+            raise ValueError(f"transport: {choice!r} is not 'auto', 'native' or 'grpcio'")
+        native = _native_module() if choice != "grpcio" else None
+        if choice == "native" and native is None:
+            raise ImportError("transport='native' needs the compiled extension pmtg_client._native "
+                              "(install with `pip install ./client-py`, which builds it)")
+        self._transport: _GrpcioTransport | _NativeTransport = (
+            _NativeTransport(target, timeout, connect_timeout, native) if native is not None
+            else _GrpcioTransport(target, timeout, connect_timeout))
         self.server_info = self.call("GetServerInfo", pb.GetServerInfoRequest())
         if self.server_info.protocol_version.split(".")[0] != PROTOCOL_VERSION.split(".")[0]:
             self.close()
             raise errors.ProtocolError(f"server at {target} speaks protocol {self.server_info.protocol_version}, "
                                        f"this client speaks {PROTOCOL_VERSION}")
 
+    @property
+    def transport(self) -> str:
+        """The transport in use: "native" or "grpcio"."""
+        return self._transport.name
+
     def call(self, method: str, request: Any) -> Any:
-        """Calls one unary RPC with the deadline, mapping errors to typed exceptions."""
-        try:
-            return getattr(self._stub, method)(request, timeout=self.timeout)
-        except grpc.RpcError as e:
-            raise errors.from_rpc_error(e, self.target) from None
+        """Calls one RPC with the deadline, mapping errors to typed exceptions."""
+        return self._transport.call(method, request)
 
     def list_envs(self) -> list[EnvInfo]:
         """Every environment the server hosts."""
@@ -257,7 +345,7 @@ class Connection:
 
     def close(self) -> None:
         """Closes the channel (idempotent)."""
-        self._channel.close()
+        self._transport.close()
 
     def __enter__(self) -> Connection:
         return self

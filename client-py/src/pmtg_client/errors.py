@@ -80,6 +80,11 @@ def from_rpc_error(err: grpc.RpcError, target: str) -> PmtgError:
     """Turns a grpc.RpcError into the matching typed exception."""
     code = err.code() if hasattr(err, "code") else None
     details = err.details() if hasattr(err, "details") else str(err)
+    return from_status(code, details, target)
+
+
+def from_status(code: grpc.StatusCode | None, details: str, target: str) -> PmtgError:
+    """The typed exception for a status code and message."""
     cls = _BY_CODE.get(code, PmtgError)
     if cls is ServerUnavailableError:
         details = f"pmtg server at {target} is unavailable: {details}"

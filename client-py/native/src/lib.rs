@@ -1,0 +1,205 @@
+//! `pmtg_client._native`: a fast transport for the Python client.
+//!
+//! Python builds and parses the `pmtg.v1` messages with its generated stubs;
+//! this module only moves the serialized bytes. Session calls (create, reset,
+//! step, close) travel on one bidirectional `Session` stream per channel, the
+//! discovery calls as unary RPCs. Every call has a deadline. The GIL is
+//! released while a call is in flight.
+//!
+//! A failed call raises `NativeRpcError(code, message)` with the gRPC status
+//! code number; the Python side maps it to its typed exceptions. A stream
+//! that breaks (server gone) or a call that misses its deadline drops the
+//! stream, and with it the sessions bound to it.
+
+use std::time::Duration;
+
+use pmtg_server::proto::{self, env_service_client::EnvServiceClient};
+use prost::Message;
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+use tokio::sync::mpsc;
+use tokio_stream::wrappers::ReceiverStream;
+use tonic::transport::{Channel as TonicChannel, Endpoint};
+use tonic::{Code, Status, Streaming};
+
+pyo3::create_exception!(_native, NativeRpcError, PyException, "A failed RPC: args are (code, message).");
+
+struct Stream {
+    tx: mpsc::Sender<proto::SessionRequest>,
+    responses: Streaming<proto::SessionResponse>,
+}
+
+/// One connection to a pmtg server.
+#[pyclass(module = "pmtg_client._native")]
+struct Channel {
+    rt: tokio::runtime::Runtime,
+    client: EnvServiceClient<TonicChannel>,
+    stream: Option<Stream>,
+    target: String,
+}
+
+type CallResult = Result<Vec<u8>, Status>;
+
+fn decode<M: Message + Default>(bytes: &[u8]) -> Result<M, Status> {
+    M::decode(bytes).map_err(|e| Status::invalid_argument(format!("request does not decode: {e}")))
+}
+
+fn unavailable(target: &str, what: impl std::fmt::Display) -> Status {
+    Status::unavailable(format!("pmtg server at {target}: {what}"))
+}
+
+impl Channel {
+    async fn unary(client: &mut EnvServiceClient<TonicChannel>, method: &str, req: &[u8]) -> CallResult {
+        Ok(match method {
+            "GetServerInfo" => {
+                client.get_server_info(decode::<proto::GetServerInfoRequest>(req)?).await?.into_inner().encode_to_vec()
+            }
+            "ListEnvs" => client.list_envs(decode::<proto::ListEnvsRequest>(req)?).await?.into_inner().encode_to_vec(),
+            "DescribeEnv" => {
+                client.describe_env(decode::<proto::DescribeEnvRequest>(req)?).await?.into_inner().encode_to_vec()
+            }
+            other => return Err(Status::unimplemented(format!("method {other:?} is not a pmtg.v1 unary call"))),
+        })
+    }
+
+    fn session_request(method: &str, req: &[u8]) -> Result<proto::session_request::Request, Status> {
+        use proto::session_request::Request as Rq;
+        Ok(match method {
+            "CreateSession" => Rq::Create(decode(req)?),
+            "Reset" => Rq::Reset(decode(req)?),
+            "Step" => Rq::Step(decode(req)?),
+            "CloseSession" => Rq::Close(decode(req)?),
+            other => return Err(Status::unimplemented(format!("method {other:?} is not a pmtg.v1 call"))),
+        })
+    }
+
+    /// One request on the session stream. `Err(Ok(status))` is the server's
+    /// answer to a bad request (the stream stays usable); `Err(Err(status))`
+    /// is a broken stream.
+    async fn on_stream(
+        client: &mut EnvServiceClient<TonicChannel>,
+        slot: &mut Option<Stream>,
+        target: &str,
+        request: proto::session_request::Request,
+    ) -> Result<Vec<u8>, Result<Status, Status>> {
+        use proto::session_response::Response as Rs;
+        if slot.is_none() {
+            let (tx, rx) = mpsc::channel(4);
+            let responses = client
+                .session(ReceiverStream::new(rx))
+                .await
+                .map_err(|s| Err(unavailable(target, s.message())))?
+                .into_inner();
+            *slot = Some(Stream { tx, responses });
+        }
+        let stream = slot.as_mut().expect("stream just opened");
+        stream
+            .tx
+            .send(proto::SessionRequest { request: Some(request) })
+            .await
+            .map_err(|_| Err(unavailable(target, "session stream closed")))?;
+        let resp = match stream.responses.message().await {
+            Ok(Some(r)) => r,
+            Ok(None) => return Err(Err(unavailable(target, "session stream ended"))),
+            Err(s) => return Err(Err(unavailable(target, s.message()))),
+        };
+        match resp.response {
+            Some(Rs::Create(r)) => Ok(r.encode_to_vec()),
+            Some(Rs::Reset(r)) => Ok(r.encode_to_vec()),
+            Some(Rs::Step(r)) => Ok(r.encode_to_vec()),
+            Some(Rs::Close(r)) => Ok(r.encode_to_vec()),
+            Some(Rs::Error(e)) => Err(Ok(Status::new(Code::from(e.code), e.message))),
+            None => Err(Err(Status::data_loss("empty session response"))),
+        }
+    }
+}
+
+fn raise(status: Status) -> PyErr {
+    NativeRpcError::new_err((status.code() as i32, status.message().to_owned()))
+}
+
+#[pymethods]
+impl Channel {
+    /// Connects to `target` ("HOST:PORT"), waiting at most `connect_timeout` seconds.
+    #[new]
+    fn new(py: Python<'_>, target: String, connect_timeout: f64) -> PyResult<Self> {
+        // One background worker keeps driving the HTTP/2 connection between
+        // calls (pings, GOAWAY on server shutdown); a current-thread runtime
+        // would only run inside a call and stall a server's graceful shutdown.
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .thread_name("pmtg-native")
+            .enable_all()
+            .build()
+            .map_err(|e| PyException::new_err(format!("tokio runtime: {e}")))?;
+        let uri = format!("http://{target}");
+        let wait = Duration::from_secs_f64(connect_timeout.max(0.0));
+        let client = py.detach(|| {
+            rt.block_on(async {
+                let endpoint = Endpoint::from_shared(uri)
+                    .map_err(|e| Status::invalid_argument(format!("target {target:?}: {e}")))?;
+                let channel =
+                    endpoint.connect_timeout(wait).tcp_nodelay(true).connect().await.map_err(|e| {
+                        unavailable(&target, format!("cannot connect within {connect_timeout} s ({e})"))
+                    })?;
+                Ok::<_, Status>(EnvServiceClient::new(channel))
+            })
+        });
+        Ok(Self { rt, client: client.map_err(raise)?, stream: None, target })
+    }
+
+    /// Sends the serialized request of `method` and returns the serialized response.
+    fn call<'py>(
+        &mut self,
+        py: Python<'py>,
+        method: &str,
+        request: &[u8],
+        timeout: f64,
+    ) -> PyResult<Bound<'py, PyBytes>> {
+        let deadline = Duration::from_secs_f64(timeout.max(0.0));
+        let Self { rt, client, stream, target } = self;
+        let result: CallResult = py.detach(|| {
+            rt.block_on(async {
+                match method {
+                    "GetServerInfo" | "ListEnvs" | "DescribeEnv" => {
+                        tokio::time::timeout(deadline, Self::unary(client, method, request)).await.unwrap_or_else(
+                            |_| Err(Status::deadline_exceeded(format!("{method} exceeded {timeout} s"))),
+                        )
+                    }
+                    _ => {
+                        let req = Self::session_request(method, request)?;
+                        match tokio::time::timeout(deadline, Self::on_stream(client, stream, target, req)).await {
+                            Ok(Ok(bytes)) => Ok(bytes),
+                            Ok(Err(Ok(answer))) => Err(answer),
+                            Ok(Err(Err(broken))) => {
+                                *stream = None;
+                                Err(broken)
+                            }
+                            Err(_) => {
+                                // The answer may still arrive later and would be mis-paired: drop the stream.
+                                *stream = None;
+                                Err(Status::deadline_exceeded(format!(
+                                    "{method} exceeded {timeout} s; the session stream was closed"
+                                )))
+                            }
+                        }
+                    }
+                }
+            })
+        });
+        result.map(|bytes| PyBytes::new(py, &bytes)).map_err(raise)
+    }
+
+    /// Closes the session stream (its sessions close on the server).
+    fn close(&mut self) {
+        self.stream = None;
+    }
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Channel>()?;
+    m.add("NativeRpcError", m.py().get_type::<NativeRpcError>())?;
+    Ok(())
+}

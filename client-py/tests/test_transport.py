@@ -1,0 +1,59 @@
+"""Transport selection: native (Rust extension, session stream) and grpcio."""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+import pmtg_client
+from pmtg_client import NotFoundError
+from pmtg_client.connection import Connection, _native_module
+
+
+def test_requested_transport_is_the_one_used(target):
+    want = os.environ.get("PMTG_TRANSPORT", "auto")
+    conn = Connection(target)
+    if want == "auto":
+        assert conn.transport == ("native" if _native_module() else "grpcio")
+    else:
+        assert conn.transport == want
+    conn.close()
+
+
+def test_unknown_transport_is_refused(target):
+    with pytest.raises(ValueError, match="transport"):
+        Connection(target, transport="carrier-pigeon")
+
+
+@pytest.mark.skipif(_native_module() is None, reason="native extension not built")
+def test_native_sessions_close_with_their_connection(target):
+    owner = Connection(target, transport="native")
+    s = owner.create_session("figure-eight", seed=0)
+    s.reset()
+    other = Connection(target, transport="grpcio")
+    step = other._transport  # a second client addressing the same session id
+    from pmtg_client._proto.pmtg.v1 import env_pb2 as pb
+    req = pb.StepRequest(session_id=s.id, actions=np.zeros(4, np.float32).tobytes())
+    step.call("Step", req)
+    owner.close()
+    with pytest.raises(NotFoundError):
+        for _ in range(100):
+            step.call("Step", req)
+    other.close()
+
+
+@pytest.mark.skipif(_native_module() is None, reason="native extension not built")
+def test_both_transports_give_identical_trajectories(target):
+    traces = []
+    for transport in ("native", "grpcio"):
+        conn = Connection(target, transport=transport)
+        env = pmtg_client.PmtgEnv("figure-eight", connection=conn, seed=4)
+        obs, _ = env.reset()
+        trace = [obs]
+        for k in range(50):
+            trace.append(env.step(np.full(4, np.sin(k), np.float32))[0])
+        traces.append(np.concatenate(trace))
+        env.close()
+        conn.close()
+    assert traces[0].tobytes() == traces[1].tobytes()
