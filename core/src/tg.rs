@@ -120,3 +120,198 @@ mod tests {
         assert_eq!(tg.phase(), 0.0);
     }
 }
+
+/// Per-leg phase offsets (fractions of a cycle) in the leg order
+/// front-left, back-left, front-right, back-right.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gait {
+    /// Name, e.g. "walk".
+    pub name: &'static str,
+    /// `delta_phi_leg / 2 pi` per leg.
+    pub offsets: [f64; 4],
+}
+
+/// The gaits the leg TG knows: `walk` (the paper's walking/running phases,
+/// one leg a quarter period after the other), `trot`, `bound` (front pair in
+/// phase, back pair half a period later), `pace`, `pronk`.
+pub const GAITS: [Gait; 5] = [
+    Gait { name: "walk", offsets: [0.0, 0.25, 0.5, 0.75] },
+    Gait { name: "trot", offsets: [0.0, 0.5, 0.5, 0.0] },
+    Gait { name: "bound", offsets: [0.0, 0.5, 0.0, 0.5] },
+    Gait { name: "pace", offsets: [0.0, 0.0, 0.5, 0.5] },
+    Gait { name: "pronk", offsets: [0.0, 0.0, 0.0, 0.0] },
+];
+
+/// The gait called `name`.
+pub fn gait(name: &str) -> Option<Gait> {
+    GAITS.iter().copied().find(|g| g.name == name)
+}
+
+/// The constants of the leg TG (appendix eq. 2): swing centre `C_s`,
+/// extension amplitude `A_e`, extension difference `theta`, swing fraction `beta`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegTgConstants {
+    /// `C_s`, the swing centre (rad).
+    pub swing_center: f64,
+    /// `A_e`, the extension amplitude (rad): ground clearance in swing.
+    pub extension_amplitude: f64,
+    /// `theta`, the extension difference between the ends of swing and stance (rad).
+    pub extension_difference: f64,
+    /// `beta`, the fraction of a cycle spent in swing, in (0, 1).
+    pub swing_fraction: f64,
+}
+
+/// The warped leg time `t'` of appendix eq. 3 for a leg phase in `[0, 2 pi)`.
+///
+/// As printed, the first branch is taken for `phi < 2 pi beta`; then `t'` is
+/// continuous only for `beta = 1/2`. With the branch point at
+/// `2 pi (1 - beta)` (used here) both branches meet at `t' = pi`: stance is
+/// `t'` in `[0, pi)` and lasts `1 - beta` of the cycle, swing is `t'` in
+/// `[pi, 2 pi)` and lasts `beta`, matching "beta defines the proportion of
+/// the duration of the swing phase". The two readings agree at `beta = 1/2`.
+pub fn warped_leg_time(phi_leg: f64, beta: f64) -> f64 {
+    if phi_leg < TAU * (1.0 - beta) { phi_leg / (2.0 * (1.0 - beta)) } else { TAU - (TAU - phi_leg) / (2.0 * beta) }
+}
+
+/// The paper's leg trajectory generator (appendix): one phase
+/// `phi_t = phi_{t-1} + 2 pi f dt mod 2 pi`, per-leg phases
+/// `phi_leg = phi + delta_phi_leg mod 2 pi` from the gait, and per leg
+/// `S = C_s + alpha cos t'`, `E = h + A_e sin t' + theta cos t'`.
+/// Parameters (set by the policy every step): `f` (Hz), `alpha` (rad), `h` (rad).
+/// Output: `[S_0, E_0, S_1, E_1, S_2, E_2, S_3, E_3]` in leg order FL, BL, FR, BR.
+#[derive(Debug, Clone)]
+pub struct LegTg {
+    constants: LegTgConstants,
+    gait: Gait,
+    phase: f64,
+    params: [TgParam; 3],
+}
+
+impl LegTg {
+    /// A TG with the given constants, gait and parameter bounds
+    /// (`[f_max, alpha_max, (h_min, h_max)]`; `f` and `alpha` start at 0).
+    pub fn new(constants: LegTgConstants, gait: Gait, f_max: f32, alpha_max: f32, h_range: (f32, f32)) -> Self {
+        Self {
+            constants,
+            gait,
+            phase: 0.0,
+            params: [
+                TgParam { name: "tg_frequency", low: 0.0, high: f_max },
+                TgParam { name: "tg_amplitude", low: 0.0, high: alpha_max },
+                TgParam { name: "tg_height", low: h_range.0, high: h_range.1 },
+            ],
+        }
+    }
+
+    /// The constants.
+    pub fn constants(&self) -> &LegTgConstants {
+        &self.constants
+    }
+
+    /// The gait.
+    pub fn gait(&self) -> &Gait {
+        &self.gait
+    }
+
+    /// Appendix eq. 2 for one leg phase: `(S, E)`.
+    pub fn leg_output(&self, phi_leg: f64, alpha: f64, h: f64) -> (f64, f64) {
+        let c = &self.constants;
+        let t = warped_leg_time(phi_leg, c.swing_fraction);
+        (c.swing_center + alpha * t.cos(), h + c.extension_amplitude * t.sin() + c.extension_difference * t.cos())
+    }
+}
+
+impl TrajectoryGenerator for LegTg {
+    fn params(&self) -> &[TgParam] {
+        &self.params
+    }
+    fn output_dim(&self) -> usize {
+        8
+    }
+    fn reset(&mut self) {
+        self.phase = 0.0;
+    }
+    fn step(&mut self, params: &[f64], dt: f64, out: &mut [f64]) {
+        let (f, alpha, h) = (params[0], params[1], params[2]);
+        self.phase = advance_phase(self.phase, f, dt);
+        for leg in 0..4 {
+            let phi_leg = (self.phase + TAU * self.gait.offsets[leg]).rem_euclid(TAU);
+            let (s, e) = self.leg_output(phi_leg, alpha, h);
+            out[2 * leg] = s;
+            out[2 * leg + 1] = e;
+        }
+    }
+    fn phase(&self) -> f64 {
+        self.phase
+    }
+}
+
+#[cfg(test)]
+mod leg_tg_tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    const C: LegTgConstants =
+        LegTgConstants { swing_center: 0.1, extension_amplitude: 0.3, extension_difference: 0.05, swing_fraction: 0.5 };
+
+    #[test]
+    fn warped_time_matches_the_appendix_at_beta_one_half_and_is_continuous() {
+        // beta = 1/2: t' = phi in both readings.
+        for phi in [0.0, 0.3, PI, 4.0, 6.2] {
+            assert!((warped_leg_time(phi, 0.5) - phi).abs() < 1e-12);
+        }
+        // beta = 0.25: stance (t' < pi) lasts 3/4 of the cycle, swing 1/4.
+        assert!((warped_leg_time(1.5 * PI, 0.25) - PI).abs() < 1e-12);
+        assert!((warped_leg_time(0.75 * PI, 0.25) - PI / 2.0).abs() < 1e-12);
+        assert!((warped_leg_time(1.75 * PI, 0.25) - 1.5 * PI).abs() < 1e-12);
+        for beta in [0.1, 0.25, 0.5, 0.7, 0.9] {
+            let knot = TAU * (1.0 - beta);
+            let (l, r) = (warped_leg_time(knot - 1e-9, beta), warped_leg_time(knot, beta));
+            assert!((l - r).abs() < 1e-6 && (r - PI).abs() < 1e-12, "beta {beta}: {l} vs {r}");
+            let mut prev = -1.0;
+            for k in 0..1000 {
+                let t = warped_leg_time(TAU * k as f64 / 1000.0, beta);
+                assert!(t > prev, "t' is increasing");
+                prev = t;
+            }
+        }
+    }
+
+    #[test]
+    fn leg_tg_matches_hand_computed_points() {
+        let mut tg = LegTg::new(C, gait("walk").unwrap(), 3.0, 1.0, (-0.5, 1.0));
+        let mut out = [0.0; 8];
+        // f = 1 Hz, dt = 0.125 s: phi = pi/4.
+        tg.step(&[1.0, 0.4, 0.2], 0.125, &mut out);
+        let s0 = 0.1 + 0.4 * (PI / 4.0).cos();
+        let e0 = 0.2 + 0.3 * (PI / 4.0).sin() + 0.05 * (PI / 4.0).cos();
+        assert!((out[0] - s0).abs() < 1e-12 && (out[1] - e0).abs() < 1e-12, "{out:?}");
+        // Back-left leg: phi + pi/2 = 3 pi/4.
+        let s1 = 0.1 + 0.4 * (0.75 * PI).cos();
+        let e1 = 0.2 + 0.3 * (0.75 * PI).sin() + 0.05 * (0.75 * PI).cos();
+        assert!((out[2] - s1).abs() < 1e-12 && (out[3] - e1).abs() < 1e-12);
+        // Back-right leg: phi + 3 pi / 2 = 7 pi / 4.
+        assert!((out[6] - (0.1 + 0.4 * (1.75 * PI).cos())).abs() < 1e-12);
+        assert!((tg.phase() - PI / 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn zero_frequency_and_amplitude_hold_the_stance() {
+        let mut tg = LegTg::new(C, gait("bound").unwrap(), 3.0, 1.0, (-0.5, 1.0));
+        let mut out = [0.0; 8];
+        for _ in 0..10 {
+            tg.step(&[0.0, 0.0, 0.2], 0.01, &mut out);
+        }
+        // phi stays 0: t' = 0 on legs 0 and 2, t' = pi on legs 1 and 3 (bound offsets 0, .5, 0, .5).
+        assert_eq!(tg.phase(), 0.0);
+        assert!((out[1] - (0.2 + 0.05)).abs() < 1e-12 && (out[3] - (0.2 - 0.05)).abs() < 1e-12, "{out:?}");
+        assert!(out.iter().step_by(2).all(|s| (s - 0.1).abs() < 1e-12));
+    }
+
+    #[test]
+    fn gaits_have_the_documented_phases() {
+        assert_eq!(gait("bound").unwrap().offsets, [0.0, 0.5, 0.0, 0.5]);
+        assert_eq!(gait("trot").unwrap().offsets, [0.0, 0.5, 0.5, 0.0]);
+        assert!(gait("gallop").is_none());
+    }
+}
