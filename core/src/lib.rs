@@ -13,6 +13,7 @@ pub mod contract;
 pub mod env;
 pub mod envs;
 pub mod error;
+pub mod minitaur;
 pub mod pmtg;
 pub mod rng;
 pub mod session;

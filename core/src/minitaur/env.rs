@@ -1,0 +1,1 @@
+//! The `minitaur` environment (filled in by the next commit).

@@ -1,0 +1,14 @@
+//! The Minitaur quadruped (Ghost Robotics), simulated with rapier3d, and the
+//! paper's speed-tracking locomotion task (section 4 and appendix).
+//!
+//! * [`leg`]: the leg model (swing, extension) and its conversion to motor
+//!   angles, and the five-bar forward kinematics.
+//! * [`motor`]: the DC-motor PD law.
+//! * [`robot`]: the rigid-body model (chassis, four five-bar legs) in rapier.
+//! * [`env`]: the `minitaur` environment: PMTG or reactive control, the
+//!   speed profile, the reward, random pushes.
+
+pub mod env;
+pub mod leg;
+pub mod motor;
+pub mod robot;

@@ -1,0 +1,1 @@
+//! The rapier model (filled in by the next commit).
