@@ -41,7 +41,7 @@ pub fn is_left(leg: usize) -> bool {
 
 /// Whether leg `leg` is a front leg.
 pub fn is_front(leg: usize) -> bool {
-    leg % 2 == 0
+    leg.is_multiple_of(2)
 }
 
 /// Clips a leg pose to the model's limits.
@@ -80,7 +80,7 @@ pub fn foot(front: f64, back: f64) -> Option<[f64; 2]> {
     let (a, b) = knees(front, back);
     let (dx, dz) = (b[0] - a[0], b[1] - a[1]);
     let d = dx.hypot(dz);
-    if d > 2.0 * LOWER_LINK || d < 1e-12 {
+    if !(1e-12..=2.0 * LOWER_LINK).contains(&d) {
         return None;
     }
     let h = (LOWER_LINK * LOWER_LINK - d * d / 4.0).sqrt();
