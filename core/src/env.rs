@@ -72,7 +72,10 @@ impl Catalog {
 
     /// Every environment pmtg ships.
     pub fn standard() -> Self {
-        Self::new(vec![Arc::new(crate::envs::figure_eight::FigureEightKind::new())])
+        Self::new(vec![
+            Arc::new(crate::envs::figure_eight::FigureEightKind::new()),
+            Arc::new(crate::minitaur::env::MinitaurKind::new()),
+        ])
     }
 
     /// All kinds, sorted by id.

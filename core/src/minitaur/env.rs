@@ -1,1 +1,649 @@
-//! The `minitaur` environment (filled in by the next commit).
+//! The `minitaur` environment: speed-controlled locomotion (the paper's
+//! section 4, "Training").
+//!
+//! Each control step (10 ms by default) the policy's action becomes leg poses
+//! `u` (swing, extension per leg), converted to motor angles that the motors
+//! track for `control_dt / physics_dt` physics steps.
+//!
+//! * `pmtg`: action `[swing_0, extension_0, .., swing_3, extension_3,
+//!   tg_frequency, tg_amplitude, tg_height]`, `u = u_tg + u_fb`;
+//!   observation `[roll, pitch, roll_rate, pitch_rate, target_speed, sin phi, cos phi]`.
+//! * `reactive`: action the 8 leg-pose values around the neutral stance
+//!   (`u = u_fb`); observation the first five of the above.
+//!
+//! Target speed: 0 until `ramp_up_start`, linear to `v_max` at `ramp_up_end`,
+//! held until `ramp_down_start`, linear to 0 at `ramp_down_end`, then 0 (the
+//! knots are fractions of the episode). Reward per control step:
+//! `v_max exp(-(v - v_T)^2 / (2 sigma^2))`, `sigma = sigma_ratio v_max`, with
+//! `v` the chassis' displacement along its heading over the step divided by
+//! the step. Random pushes (force on the chassis, vertical up to
+//! `push_vertical_max`, horizontal up to `push_horizontal_max` in a random
+//! direction) start at seeded random times with seeded random durations.
+//! Terminated when the robot falls (the chassis' up axis has world z below
+//! 0.85, i.e. tilted past 31.8 degrees, or the chassis is below
+//! `fall_height`) or the physics state stops being finite; truncated at
+//! `episode_seconds`.
+
+use std::collections::VecDeque;
+use std::f64::consts::TAU;
+
+use crate::config::{Config, ConfigKey, ConfigSchema};
+use crate::env::{Env, EnvKind, Transition};
+use crate::error::EnvError;
+use crate::pmtg::PmtgLayer;
+use crate::rng::Rng;
+use crate::spec::{EnvSpec, TensorSpec};
+use crate::tg::{self, LegTg, LegTgConstants, TrajectoryGenerator};
+
+use super::leg;
+use super::motor::Motor;
+use super::robot::{Robot, RobotConfig, body_names};
+
+/// Env id.
+pub const ID: &str = "minitaur";
+/// Tilt threshold: fallen when the chassis up axis' world z is below this.
+pub const FALL_UP_Z: f64 = 0.85;
+/// Bounds of the TG parameters the policy sets.
+pub const TG_FREQUENCY_MAX: f32 = 4.0;
+/// Largest TG swing amplitude (rad).
+pub const TG_AMPLITUDE_MAX: f32 = 0.8;
+/// TG walking height range (rad of extension).
+pub const TG_HEIGHT_RANGE: (f32, f32) = (-0.4, 0.6);
+/// Bound of the reactive controller's leg-pose actions (rad).
+pub const REACTIVE_LIMIT: f32 = 0.8;
+/// Observation bound on the IMU rates (rad/s); readings are clamped to it.
+pub const RATE_LIMIT: f32 = 50.0;
+
+const INFO_KEYS: [&str; 20] = [
+    "forward_speed",
+    "target_speed",
+    "tg_frequency",
+    "tg_amplitude",
+    "tg_height",
+    "tg_phase",
+    "swing_0",
+    "swing_1",
+    "swing_2",
+    "swing_3",
+    "extension_0",
+    "extension_1",
+    "extension_2",
+    "extension_3",
+    "body_height",
+    "push_force",
+    "fell",
+    "physics_error",
+    "loop_gap_max",
+    "distance",
+];
+
+/// The minitaur env family.
+#[derive(Debug)]
+pub struct MinitaurKind {
+    schema: ConfigSchema,
+}
+
+impl Default for MinitaurKind {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl MinitaurKind {
+    /// The family with its config schema.
+    pub fn new() -> Self {
+        use ConfigKey as K;
+        Self {
+            schema: ConfigSchema {
+                env: ID,
+                keys: vec![
+                    K::choice(
+                        "controller",
+                        "pmtg: TG + residual, TG phase observed; reactive: no TG (vanilla)",
+                        "pmtg",
+                        &["pmtg", "reactive"],
+                    ),
+                    K::choice("gait", "TG leg phases", "walk", &["walk", "trot", "bound", "pace", "pronk"]),
+                    K::number("v_max", "top of the target speed profile (m/s)", 0.4, 0.05, 2.0),
+                    K::number(
+                        "sigma_ratio",
+                        "reward width sigma as a fraction of v_max (the paper: 1.0; its '20% of top speed' remark fits 0.2)",
+                        1.0,
+                        0.01,
+                        10.0,
+                    ),
+                    K::number("episode_seconds", "episode length (s); truncated there", 25.0, 0.05, 600.0),
+                    K::number("ramp_up_start", "target speed leaves 0 at this fraction of the episode", 0.08, 0.0, 1.0),
+                    K::number("ramp_up_end", "target speed reaches v_max at this fraction", 0.32, 0.0, 1.0),
+                    K::number("ramp_down_start", "target speed leaves v_max at this fraction", 0.68, 0.0, 1.0),
+                    K::number("ramp_down_end", "target speed is back at 0 at this fraction", 0.92, 0.0, 1.0),
+                    K::flag("pushes", "random pushes on the chassis", true),
+                    K::integer("push_count", "pushes per episode", 4, 0, 100),
+                    K::number("push_vertical_max", "largest vertical push component (N)", 60.0, 0.0, 1e4),
+                    K::number("push_horizontal_max", "largest horizontal push component (N)", 10.0, 0.0, 1e4),
+                    K::number("push_duration_min", "shortest push (s)", 0.05, 0.002, 5.0),
+                    K::number("push_duration_max", "longest push (s)", 0.2, 0.002, 5.0),
+                    K::number("physics_dt", "physics step (s), at most 2 ms", 0.002, 0.0002, 0.002),
+                    K::number("control_dt", "control period (s), a multiple of physics_dt", 0.01, 0.001, 0.1),
+                    K::integer("solver_iterations", "rapier solver iterations per physics step", 4, 1, 64),
+                    K::integer(
+                        "solver_pgs_iterations",
+                        "rapier internal PGS iterations per solver iteration",
+                        2,
+                        1,
+                        16,
+                    ),
+                    K::number("friction", "friction coefficient of feet and ground", 1.0, 0.05, 3.0),
+                    K::number("kp", "motor PD proportional gain (PWM per rad)", 1.0, 0.0, 10.0),
+                    K::number("kd", "motor PD derivative gain (PWM s per rad)", 0.02, 0.0, 1.0),
+                    K::number(
+                        "imu_noise",
+                        "std of Gaussian noise on roll, pitch (rad) and their rates (rad/s)",
+                        0.0,
+                        0.0,
+                        1.0,
+                    ),
+                    K::number("latency", "age of the IMU reading the policy sees (s)", 0.0, 0.0, 0.1),
+                    K::number("fall_height", "fallen when the chassis is below this height (m)", 0.10, 0.0, 0.3),
+                    K::number("residual_limit", "bound of the PMTG residuals (rad)", 0.3, 0.0, 1.5),
+                    K::number("tg_swing_center", "TG constant C_s (rad)", 0.0, -1.0, 1.0),
+                    K::number(
+                        "tg_extension_amplitude",
+                        "TG constant A_e (rad): leg shortening in swing",
+                        0.25,
+                        0.0,
+                        1.0,
+                    ),
+                    K::number("tg_extension_difference", "TG constant theta (rad)", 0.0, -0.5, 0.5),
+                    K::number("tg_swing_fraction", "TG constant beta: fraction of a cycle in swing", 0.25, 0.05, 0.95),
+                    K::number(
+                        "settle_seconds",
+                        "standing time before an episode starts (s, not part of the episode)",
+                        0.5,
+                        0.0,
+                        5.0,
+                    ),
+                    K::flag(
+                        "info_body_poses",
+                        "add every body's pose (pose_<body>_<px|py|pz|qx|qy|qz|qw>) to info",
+                        false,
+                    ),
+                ],
+            },
+        }
+    }
+}
+
+impl EnvKind for MinitaurKind {
+    fn id(&self) -> &'static str {
+        ID
+    }
+    fn description(&self) -> &'static str {
+        "The Minitaur quadruped (rapier3d) tracking a forward-speed profile, as in the PMTG paper: \
+         a linear or MLP policy modulates a leg trajectory generator (pmtg) or drives the legs directly (reactive)."
+    }
+    fn schema(&self) -> &ConfigSchema {
+        &self.schema
+    }
+    fn make(&self, config: &Config) -> Result<Box<dyn Env>, EnvError> {
+        Ok(Box::new(Minitaur::new(config)?))
+    }
+    fn step_cost_hint(&self) -> std::time::Duration {
+        // About 0.2 ms per control step here; well above the inline budget.
+        std::time::Duration::from_micros(200)
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Push {
+    start: f64,
+    end: f64,
+    force: [f64; 3],
+}
+
+#[derive(Debug, Clone)]
+struct Settings {
+    pmtg: bool,
+    v_max: f64,
+    sigma: f64,
+    episode: f64,
+    knots: [f64; 4],
+    pushes: bool,
+    push_count: usize,
+    push_vertical: f64,
+    push_horizontal: f64,
+    push_duration: (f64, f64),
+    substeps: usize,
+    control_dt: f64,
+    imu_noise: f64,
+    latency: f64,
+    fall_height: f64,
+    settle: f64,
+    poses: bool,
+    robot: RobotConfig,
+}
+
+/// One Minitaur.
+#[derive(Debug)]
+pub struct Minitaur {
+    spec: EnvSpec,
+    s: Settings,
+    layer: PmtgLayer<LegTg>,
+    robot: Robot,
+    pushes: Vec<Push>,
+    /// IMU readings of the last physics steps, newest last (for latency).
+    imu_history: VecDeque<[f64; 4]>,
+    time: f64,
+    steps: u32,
+    max_steps: u32,
+    last_obs: Vec<f32>,
+}
+
+fn invalid(key: &str, reason: String) -> EnvError {
+    EnvError::ConfigInvalid { key: key.to_owned(), reason }
+}
+
+impl Minitaur {
+    /// A Minitaur for a resolved config.
+    pub fn new(c: &Config) -> Result<Self, EnvError> {
+        let physics_dt = c.number("physics_dt");
+        let control_dt = c.number("control_dt");
+        let ratio = control_dt / physics_dt;
+        let substeps = ratio.round();
+        if (ratio - substeps).abs() > 1e-6 || substeps < 1.0 {
+            return Err(invalid(
+                "control_dt",
+                format!("{control_dt} s is not a whole multiple of physics_dt = {physics_dt} s"),
+            ));
+        }
+        let knots = [
+            c.number("ramp_up_start"),
+            c.number("ramp_up_end"),
+            c.number("ramp_down_start"),
+            c.number("ramp_down_end"),
+        ];
+        let names = ["ramp_up_start", "ramp_up_end", "ramp_down_start", "ramp_down_end"];
+        for k in 1..4 {
+            if knots[k] < knots[k - 1] {
+                return Err(invalid(
+                    names[k],
+                    format!("{} is before {} = {}; the knots must not decrease", knots[k], names[k - 1], knots[k - 1]),
+                ));
+            }
+        }
+        let (dmin, dmax) = (c.number("push_duration_min"), c.number("push_duration_max"));
+        if dmax < dmin {
+            return Err(invalid("push_duration_max", format!("{dmax} is below push_duration_min = {dmin}")));
+        }
+        let motor = Motor { kp: c.number("kp"), kd: c.number("kd"), ..Motor::default() };
+        let ratio = super::robot::pd_stability_ratio(&motor, physics_dt);
+        if ratio >= 2.0 {
+            // The largest stable kd at this physics_dt, from damping * dt / I < 2.
+            let kd_max = ((2.0 * super::robot::UPPER_AXIS_INERTIA / physics_dt) * super::motor::RESISTANCE / 0.1
+                - super::motor::TORQUE_CONSTANT)
+                / super::motor::VOLTAGE;
+            return Err(invalid(
+                "kd",
+                format!(
+                    "{} makes the explicit motor PD unstable at physics_dt = {physics_dt} s (damping x dt / inertia = {ratio:.2} >= 2); use kd < {kd_max:.4} or a smaller physics_dt",
+                    motor.kd
+                ),
+            ));
+        }
+        let episode = c.number("episode_seconds");
+        let max_steps = (episode / control_dt).round().max(1.0) as u32;
+        let pmtg = c.choice("controller") == "pmtg";
+        let v_max = c.number("v_max");
+        let s = Settings {
+            pmtg,
+            v_max,
+            sigma: c.number("sigma_ratio") * v_max,
+            episode,
+            knots,
+            pushes: c.flag("pushes"),
+            push_count: c.integer("push_count") as usize,
+            push_vertical: c.number("push_vertical_max"),
+            push_horizontal: c.number("push_horizontal_max"),
+            push_duration: (dmin, dmax),
+            substeps: substeps as usize,
+            control_dt,
+            imu_noise: c.number("imu_noise"),
+            latency: c.number("latency"),
+            fall_height: c.number("fall_height"),
+            settle: c.number("settle_seconds"),
+            poses: c.flag("info_body_poses"),
+            robot: RobotConfig {
+                physics_dt,
+                solver_iterations: c.integer("solver_iterations") as usize,
+                pgs_iterations: c.integer("solver_pgs_iterations") as usize,
+                friction: c.number("friction"),
+                motor,
+                ..RobotConfig::default()
+            },
+        };
+        let constants = LegTgConstants {
+            swing_center: c.number("tg_swing_center"),
+            extension_amplitude: c.number("tg_extension_amplitude"),
+            extension_difference: c.number("tg_extension_difference"),
+            swing_fraction: c.number("tg_swing_fraction"),
+        };
+        let gait = tg::gait(c.choice("gait")).expect("schema lists known gaits");
+        let layer = PmtgLayer::new(LegTg::new(constants, gait, TG_FREQUENCY_MAX, TG_AMPLITUDE_MAX, TG_HEIGHT_RANGE));
+
+        let imu = [
+            ("roll", -std::f32::consts::PI, std::f32::consts::PI),
+            ("pitch", -std::f32::consts::PI, std::f32::consts::PI),
+            ("roll_rate", -RATE_LIMIT, RATE_LIMIT),
+            ("pitch_rate", -RATE_LIMIT, RATE_LIMIT),
+            ("target_speed", 0.0, v_max as f32),
+        ];
+        let mut observation = TensorSpec::from_elements("observation", &imu);
+        let pose_names: Vec<(String, String)> =
+            (0..4).map(|l| (format!("swing_{l}"), format!("extension_{l}"))).collect();
+        let limit = if pmtg { c.number("residual_limit") as f32 } else { REACTIVE_LIMIT };
+        let mut elements = Vec::new();
+        for (sw, ex) in &pose_names {
+            elements.push((sw.as_str(), -limit, limit));
+            elements.push((ex.as_str(), -limit, limit));
+        }
+        let legs = TensorSpec::from_elements("action", &elements);
+        let action = if pmtg {
+            observation.extend(&PmtgLayer::<LegTg>::observation_extension());
+            layer.action_spec(&legs)
+        } else {
+            legs
+        };
+        let mut info_keys: Vec<String> = INFO_KEYS.iter().map(|k| (*k).to_owned()).collect();
+        if s.poses {
+            for body in body_names() {
+                for f in ["px", "py", "pz", "qx", "qy", "qz", "qw"] {
+                    info_keys.push(format!("pose_{body}_{f}"));
+                }
+            }
+        }
+        let spec = EnvSpec { observation, action, info_keys, max_episode_steps: max_steps, control_dt };
+        let obs_dim = spec.observation.dim();
+        Ok(Self {
+            spec,
+            robot: Robot::new(s.robot),
+            s,
+            layer,
+            pushes: Vec::new(),
+            imu_history: VecDeque::new(),
+            time: 0.0,
+            steps: 0,
+            max_steps,
+            last_obs: vec![0.0; obs_dim],
+        })
+    }
+
+    /// The target speed at episode time `t`.
+    pub fn target_speed(&self, t: f64) -> f64 {
+        let k = self.s.knots.map(|f| f * self.s.episode);
+        let ramp = |a: f64, b: f64| {
+            if b > a {
+                ((t - a) / (b - a)).clamp(0.0, 1.0)
+            } else if t >= a {
+                1.0
+            } else {
+                0.0
+            }
+        };
+        self.s.v_max * (ramp(k[0], k[1]) - ramp(k[2], k[3]))
+    }
+
+    /// The reward for forward speed `v` at target `v_t`.
+    pub fn reward(&self, v: f64, v_t: f64) -> f64 {
+        self.s.v_max * (-(v - v_t).powi(2) / (2.0 * self.s.sigma * self.s.sigma)).exp()
+    }
+
+    fn push_at(&self, t: f64) -> [f64; 3] {
+        let mut f = [0.0; 3];
+        for p in self.pushes.iter().filter(|p| t >= p.start && t < p.end) {
+            for (a, b) in f.iter_mut().zip(p.force) {
+                *a += b;
+            }
+        }
+        f
+    }
+
+    fn sample_pushes(&mut self, rng: &mut Rng) {
+        self.pushes.clear();
+        if !self.s.pushes {
+            return;
+        }
+        for _ in 0..self.s.push_count {
+            let start = rng.range(0.0, self.s.episode);
+            let duration = rng.range(self.s.push_duration.0, self.s.push_duration.1);
+            let angle = rng.range(0.0, TAU);
+            let horizontal = rng.range(0.0, self.s.push_horizontal);
+            let vertical = rng.range(-self.s.push_vertical, self.s.push_vertical);
+            let force = [horizontal * angle.cos(), horizontal * angle.sin(), vertical];
+            self.pushes.push(Push { start, end: start + duration, force });
+        }
+        self.pushes.sort_by(|a, b| a.start.total_cmp(&b.start));
+    }
+
+    /// The IMU reading `latency` seconds ago, linearly interpolated between physics steps.
+    fn delayed_imu(&self) -> [f64; 4] {
+        let newest = *self.imu_history.back().expect("history is never empty after reset");
+        if self.s.latency <= 0.0 {
+            return newest;
+        }
+        let lag = self.s.latency / self.s.robot.physics_dt;
+        let n = self.imu_history.len();
+        let back = lag.floor() as usize;
+        let frac = lag - lag.floor();
+        let at = |k: usize| self.imu_history[n - 1 - k.min(n - 1)];
+        let (a, b) = (at(back), at(back + 1));
+        std::array::from_fn(|i| a[i] * (1.0 - frac) + b[i] * frac)
+    }
+
+    fn record_imu(&mut self) {
+        let cap = (self.s.latency / self.s.robot.physics_dt).ceil() as usize + 2;
+        self.imu_history.push_back(self.robot.imu());
+        while self.imu_history.len() > cap {
+            self.imu_history.pop_front();
+        }
+    }
+
+    fn observe(&mut self, rng: &mut Rng, obs: &mut [f32]) {
+        let imu = self.delayed_imu();
+        for (o, v) in obs.iter_mut().zip(imu) {
+            let noise = if self.s.imu_noise > 0.0 { self.s.imu_noise * rng.normal() } else { 0.0 };
+            *o = (v + noise) as f32;
+        }
+        obs[4] = self.target_speed(self.time) as f32;
+        if self.s.pmtg {
+            self.layer.write_phase(&mut obs[5..7]);
+        }
+        self.spec.observation.clamp(obs);
+        self.last_obs.copy_from_slice(obs);
+    }
+
+    fn write_info(
+        &self,
+        info: &mut [f32],
+        u: &[f64; 8],
+        params: [f64; 3],
+        speed: f64,
+        push: [f64; 3],
+        fell: bool,
+        error: bool,
+    ) {
+        let base = self.robot.base_position();
+        let gaps = self.robot.foot_gaps();
+        let head = [
+            speed,
+            self.target_speed(self.time),
+            params[0],
+            params[1],
+            params[2],
+            self.layer.tg().phase(),
+            u[0],
+            u[2],
+            u[4],
+            u[6],
+            u[1],
+            u[3],
+            u[5],
+            u[7],
+            base[2],
+            push.iter().map(|f| f * f).sum::<f64>().sqrt(),
+            f64::from(u8::from(fell)),
+            f64::from(u8::from(error)),
+            gaps.iter().copied().fold(0.0, f64::max),
+            base[0],
+        ];
+        for (slot, v) in info.iter_mut().zip(head) {
+            *slot = if v.is_finite() { v as f32 } else { 0.0 };
+        }
+        if self.s.poses && !error {
+            for (k, pose) in self.robot.body_poses().iter().enumerate() {
+                for (j, v) in pose.iter().enumerate() {
+                    info[INFO_KEYS.len() + 7 * k + j] = *v as f32;
+                }
+            }
+        }
+    }
+
+    /// Leg poses to the eight motor targets.
+    fn motor_targets(u: &[f64; 8]) -> [f64; 8] {
+        let mut t = [0.0; 8];
+        for l in 0..4 {
+            let m = leg::motor_angles(l, u[2 * l], u[2 * l + 1]);
+            t[2 * l] = m[0];
+            t[2 * l + 1] = m[1];
+        }
+        t
+    }
+}
+
+impl Env for Minitaur {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn reset(&mut self, rng: &mut Rng, obs: &mut [f32], info: &mut [f32]) {
+        self.robot = Robot::new(self.s.robot);
+        self.layer.reset();
+        self.time = 0.0;
+        self.steps = 0;
+        self.imu_history.clear();
+        let neutral = Self::motor_targets(&[0.0; 8]);
+        for _ in 0..(self.s.settle / self.s.robot.physics_dt).round() as usize {
+            self.robot.step(&neutral, None, [0.0; 3]);
+        }
+        self.record_imu();
+        self.sample_pushes(rng);
+        self.observe(rng, obs);
+        info.iter_mut().for_each(|v| *v = 0.0);
+        self.write_info(info, &[0.0; 8], [0.0; 3], 0.0, [0.0; 3], false, false);
+    }
+
+    fn step(&mut self, action: &[f32], rng: &mut Rng, obs: &mut [f32], info: &mut [f32]) -> Transition {
+        let mut u = [0.0f64; 8];
+        let mut params = [0.0; 3];
+        if self.s.pmtg {
+            self.layer.control(action, self.s.control_dt, &mut u);
+            params = [8, 9, 10].map(|i| f64::from(action[i]));
+        } else {
+            for (u, a) in u.iter_mut().zip(action) {
+                *u = f64::from(*a);
+            }
+        }
+        for l in 0..4 {
+            let (s, e) = leg::clip_pose(u[2 * l], u[2 * l + 1]);
+            u[2 * l] = s;
+            u[2 * l + 1] = e;
+        }
+        let targets = Self::motor_targets(&u);
+        let start = self.robot.base_position();
+        let heading = self.robot.heading();
+        let mut push = [0.0; 3];
+        for k in 0..self.s.substeps {
+            let t = self.time + k as f64 * self.s.robot.physics_dt;
+            push = self.push_at(t);
+            self.robot.step(&targets, None, push);
+            self.record_imu();
+        }
+        self.time += self.s.control_dt;
+        self.steps += 1;
+        let truncated = self.steps >= self.max_steps;
+        if !self.robot.is_finite() {
+            // A physics blow-up ends the episode; the client never sees NaN.
+            obs.copy_from_slice(&self.last_obs);
+            info.iter_mut().for_each(|v| *v = 0.0);
+            self.write_info(info, &u, params, 0.0, push, true, true);
+            return Transition { reward: 0.0, terminated: true, truncated: false };
+        }
+        let end = self.robot.base_position();
+        let speed = ((end[0] - start[0]) * heading[0] + (end[1] - start[1]) * heading[1]) / self.s.control_dt;
+        let target = self.target_speed(self.time);
+        let reward = self.reward(speed, target);
+        let fell = self.robot.up_z() < FALL_UP_Z || end[2] < self.s.fall_height;
+        self.observe(rng, obs);
+        self.write_info(info, &u, params, speed, push, fell, false);
+        Transition { reward: reward as f32, terminated: fell, truncated: truncated && !fell }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{Overrides, Value};
+
+    fn make(pairs: &[(&str, Value)]) -> Minitaur {
+        let o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), v.clone())).collect();
+        Minitaur::new(&MinitaurKind::new().schema().resolve(&o).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn the_speed_profile_ramps_holds_and_returns() {
+        let env = make(&[]);
+        assert_eq!(env.target_speed(0.0), 0.0);
+        assert_eq!(env.target_speed(2.0), 0.0);
+        assert!((env.target_speed(5.0) - 0.2).abs() < 1e-12);
+        assert!((env.target_speed(12.0) - 0.4).abs() < 1e-12);
+        assert!((env.target_speed(20.0) - 0.2).abs() < 1e-12);
+        assert_eq!(env.target_speed(24.0), 0.0);
+    }
+
+    #[test]
+    fn the_reward_is_the_paper_formula() {
+        let env = make(&[("v_max", Value::Number(0.8))]);
+        assert!((env.reward(0.3, 0.3) - 0.8).abs() < 1e-12);
+        let r = env.reward(0.0, 0.8); // one sigma (= v_max) off
+        assert!((r - 0.8 * (-0.5f64).exp()).abs() < 1e-12);
+        let narrow = make(&[("v_max", Value::Number(0.8)), ("sigma_ratio", Value::Number(0.2))]);
+        assert!((narrow.reward(0.16, 0.0) - 0.8 * (-0.5f64).exp()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cross_key_config_errors_name_the_key() {
+        let schema = MinitaurKind::new().schema().clone();
+        let bad = |pairs: &[(&str, f64)]| {
+            let o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), Value::Number(*v))).collect();
+            Minitaur::new(&schema.resolve(&o).unwrap()).unwrap_err().to_string()
+        };
+        assert!(
+            bad(&[("control_dt", 0.005), ("physics_dt", 0.002)])
+                .contains("config.control_dt: 0.005 s is not a whole multiple")
+        );
+        assert!(bad(&[("ramp_up_end", 0.05)]).contains("config.ramp_up_end"));
+        assert!(bad(&[("push_duration_max", 0.01)]).contains("config.push_duration_max"));
+    }
+
+    #[test]
+    fn specs_follow_the_controller() {
+        let p = make(&[]);
+        assert_eq!(p.spec().observation.dim(), 7);
+        assert_eq!(p.spec().action.dim(), 11);
+        assert_eq!(&p.spec().action.element_names[8..], ["tg_frequency", "tg_amplitude", "tg_height"]);
+        assert_eq!(p.spec().max_episode_steps, 2500);
+        let r = make(&[("controller", Value::Text("reactive".into()))]);
+        assert_eq!((r.spec().observation.dim(), r.spec().action.dim()), (5, 8));
+        let with_poses = make(&[("info_body_poses", Value::Flag(true))]);
+        assert_eq!(with_poses.spec().info_keys.len(), INFO_KEYS.len() + 17 * 7);
+    }
+}

@@ -1,1 +1,485 @@
-//! The rapier model (filled in by the next commit).
+//! The Minitaur as rigid bodies in rapier3d (impulse joints: about 7x faster
+//! than multibody joints for this robot).
+//!
+//! Frames: z up, x forward, y left. Bodies: the chassis (base 3.0 kg plus the
+//! two 0.1 kg side rails), eight upper bodies (a 0.25 kg motor rotor and its
+//! 0.05 kg upper link, fixed together, turning about the hip axis), and eight
+//! 0.05 kg lower links. Each leg is a planar five-bar: two revolute hips on
+//! the chassis, two revolute knees, and a ball joint closing the loop at the
+//! foot. Masses and inertias are the reference's effective values (the
+//! lower-link centre of mass sits at the knee there, and here too).
+//!
+//! Deviations from the reference, all below 5 mm: the hips of one leg share
+//! one axis at z = 0 (the reference's L and R motor axes differ by 5.7 mm in
+//! z); the two chains of a leg run in planes 15 mm apart (the knee spacing)
+//! around a leg plane at y = +-0.1065 m (the reference's feet sit at +0.104
+//! and -0.109); lower links are 0.2 m long on every chain.
+//!
+//! Motors are not rapier joint motors (those are softer than their gains):
+//! [`Robot::step`] computes each DC-motor torque itself and applies it as an
+//! equal and opposite torque impulse on the upper body and the chassis.
+
+use std::f64::consts::FRAC_PI_2;
+
+use rapier3d::prelude::*;
+
+use super::leg::{self, LOWER_LINK, UPPER_LINK};
+use super::motor::Motor;
+
+/// Hip x position of front (+) and back (-) legs (m).
+pub const HIP_X: f32 = 0.21;
+/// Lateral position of the leg planes (m).
+pub const LEG_Y: f32 = 0.1065;
+/// Half the lateral spacing of a leg's two chains (m).
+pub const CHAIN_HALF_SPACING: f32 = 0.0075;
+/// Capsule radius of the lower links (m): the foot touches the ground when the
+/// foot point is this high.
+pub const FOOT_RADIUS: f32 = 0.0075;
+/// Chassis (base + rails) mass (kg).
+pub const CHASSIS_MASS: f32 = 3.2;
+/// Rotor + upper link mass (kg).
+pub const UPPER_MASS: f32 = 0.30;
+/// Lower link mass (kg).
+pub const LOWER_MASS: f32 = 0.05;
+/// Total mass (kg).
+pub const TOTAL_MASS: f32 = CHASSIS_MASS + 8.0 * (UPPER_MASS + LOWER_MASS);
+
+/// Moment of inertia of a rotor + upper-link body about its hip axis (kg m^2):
+/// rotor 3.5883e-4, link 5.0833e-5 + 0.05 kg x (0.0575 m)^2.
+pub const UPPER_AXIS_INERTIA: f64 = 3.5883e-4 + 5.0833e-5 + 0.05 * 0.0575 * 0.0575;
+
+/// The explicit PD is stable while `damping x dt / inertia < 2` (with the
+/// rotor + upper link alone as the inertia, the smallest the motor ever
+/// drives: conservative). Returns that ratio for `motor` at `dt`.
+pub fn pd_stability_ratio(motor: &Motor, dt: f64) -> f64 {
+    motor.small_signal_damping() * dt / UPPER_AXIS_INERTIA
+}
+
+/// Simulation settings of one robot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotConfig {
+    /// Physics step (s).
+    pub physics_dt: f64,
+    /// Solver iterations per physics step.
+    pub solver_iterations: usize,
+    /// Internal PGS iterations per solver iteration. Measured on a 25 s open-loop
+    /// walk: 4 x 1 keeps the loop closure within 1.8 mm at 4.8k control
+    /// steps/s, 4 x 2 within 0.9 mm at 4.3k, 8 x 1 within 0.85 mm at 2.8k.
+    pub pgs_iterations: usize,
+    /// Friction coefficient of feet and ground.
+    pub friction: f64,
+    /// Gravity (m/s^2, pointing down); the reference uses 10.
+    pub gravity: f64,
+    /// Whether there is a ground plane.
+    pub ground: bool,
+    /// Initial chassis height (m).
+    pub initial_height: f64,
+    /// The motors' PD law.
+    pub motor: Motor,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        Self {
+            physics_dt: 0.002,
+            solver_iterations: 4,
+            pgs_iterations: 2,
+            friction: 1.0,
+            gravity: 10.0,
+            ground: true,
+            initial_height: 0.2,
+            motor: Motor::default(),
+        }
+    }
+}
+
+/// Names of the 17 bodies in [`Robot::body_poses`] order.
+pub fn body_names() -> Vec<String> {
+    let mut names = vec!["chassis".to_owned()];
+    for kind in ["upper", "lower"] {
+        for leg in leg::LEG_NAMES {
+            for m in ["L", "R"] {
+                names.push(format!("{kind}_{leg}_{m}"));
+            }
+        }
+    }
+    names
+}
+
+/// The robot in its own physics world.
+pub struct Robot {
+    world: PhysicsWorld,
+    chassis: RigidBodyHandle,
+    /// Upper bodies in motor order (leg * 2 + {0: L, 1: R}).
+    uppers: [RigidBodyHandle; 8],
+    lowers: [RigidBodyHandle; 8],
+    /// Whether motor i drives its leg's forward-pointing link.
+    forward: [bool; 8],
+    /// Foot anchor of motor i's lower link in that link's frame.
+    foot_anchor: [Vector; 8],
+    config: RobotConfig,
+}
+
+impl std::fmt::Debug for Robot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Robot").field("config", &self.config).finish_non_exhaustive()
+    }
+}
+
+fn v(x: f64, y: f64, z: f64) -> Vector {
+    Vector::new(x as f32, y as f32, z as f32)
+}
+
+/// Mass properties of a rotor + upper link turning about the body origin, the
+/// link pointing along `dir` (+1 forward, -1 backward) in x.
+fn upper_mass_properties(dir: f32) -> MassProperties {
+    let (m_r, m_l) = (0.25f32, 0.05f32);
+    let d = dir * 0.0575; // link centre, half the 0.115 m link
+    let c = m_l * d / (m_r + m_l);
+    // Rotor: a cylinder about y (its axis), 2.0075e-4 across, 3.5883e-4 along.
+    // Link: a 0.01 x 0.01 x 0.11 box along x, 5.0833e-5 across, 8.33e-7 along.
+    let across = 2.0075e-4 + m_r * c * c + 5.0833e-5 + m_l * (d - c) * (d - c);
+    let inertia =
+        Vector::new(2.0075e-4 + 8.33e-7, 3.5883e-4 + m_r * c * c + 5.0833e-5 + m_l * (d - c) * (d - c), across);
+    MassProperties::new(Vector::new(c, 0.0, 0.0), m_r + m_l, inertia)
+}
+
+impl Robot {
+    /// Builds the robot standing on its initial pose (all motors at pi/2,
+    /// upper links horizontal) with the chassis at `initial_height`.
+    pub fn new(config: RobotConfig) -> Self {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -config.gravity as f32);
+        world.integration_parameters.dt = config.physics_dt as f32;
+        world.integration_parameters.num_solver_iterations = config.solver_iterations;
+        world.integration_parameters.num_internal_pgs_iterations = config.pgs_iterations;
+        let robot_groups = InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
+        let ground_groups = InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And);
+
+        if config.ground {
+            let ground = world.bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)));
+            let collider = ColliderBuilder::cuboid(100.0, 100.0, 0.5)
+                .friction(config.friction as f32)
+                .friction_combine_rule(CoefficientCombineRule::Average)
+                .restitution(0.0)
+                .collision_groups(ground_groups);
+            world.colliders.insert_with_parent(collider, ground, &mut world.bodies);
+        }
+
+        let z0 = config.initial_height;
+        // Base inertia plus the two rails at y = +-0.10 (parallel axis on x and z).
+        let chassis_inertia = Vector::new(
+            0.024097 + 2.0 * (7.073e-5 + 0.001),
+            0.028852 + 2.0 * 9.894e-4,
+            0.050357 + 2.0 * (1.0307e-3 + 0.001),
+        );
+        let chassis = world.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(v(0.0, 0.0, z0))
+                .additional_mass_properties(MassProperties::new(Vector::ZERO, CHASSIS_MASS, chassis_inertia))
+                .can_sleep(false),
+        );
+        for (half, offset) in [
+            (Vector::new(0.165, 0.05, 0.035), 0.0f32),
+            (Vector::new(0.085, 0.05, 0.025), 0.10),
+            (Vector::new(0.085, 0.05, 0.025), -0.10),
+        ] {
+            let c = ColliderBuilder::cuboid(half.x, half.y, half.z)
+                .translation(Vector::new(0.0, offset, 0.0))
+                .density(0.0)
+                .friction(0.5)
+                .collision_groups(robot_groups);
+            world.colliders.insert_with_parent(c, chassis, &mut world.bodies);
+        }
+
+        let foot0 = leg::foot_of_pose(0.0, 0.0).expect("neutral pose is reachable");
+        let mut uppers = [RigidBodyHandle::invalid(); 8];
+        let mut lowers = [RigidBodyHandle::invalid(); 8];
+        let mut forward = [false; 8];
+        let mut foot_anchor = [Vector::ZERO; 8];
+        for leg_id in 0..4 {
+            let hip_x = if leg::is_front(leg_id) { HIP_X } else { -HIP_X };
+            let leg_y = if leg::is_left(leg_id) { LEG_Y } else { -LEG_Y };
+            for which in 0..2 {
+                let i = 2 * leg_id + which;
+                // Left legs: L drives the backward link; right legs: L drives the forward link.
+                let fwd = if leg::is_left(leg_id) { which == 1 } else { which == 0 };
+                forward[i] = fwd;
+                let dir: f32 = if fwd { 1.0 } else { -1.0 };
+                let chain_y = leg_y + dir * CHAIN_HALF_SPACING;
+                let hip = Vector::new(hip_x, chain_y, 0.0);
+                let upper = world.bodies.insert(
+                    RigidBodyBuilder::dynamic()
+                        .translation(hip + Vector::new(0.0, 0.0, z0 as f32))
+                        .additional_mass_properties(upper_mass_properties(dir))
+                        .can_sleep(false),
+                );
+                let knee_local = Vector::new(dir * UPPER_LINK as f32, 0.0, 0.0);
+                let knee_world = hip + knee_local + Vector::new(0.0, 0.0, z0 as f32);
+                // Lower link from the knee to the foot (at the leg plane).
+                let foot_rel = Vector::new(foot0[0] as f32, 0.0, foot0[1] as f32) - knee_local;
+                let link_dir = foot_rel / LOWER_LINK as f32;
+                let frame = Rotation::from_rotation_arc(Vector::Z, link_dir);
+                let lower = world.bodies.insert(
+                    RigidBodyBuilder::dynamic()
+                        .translation(knee_world)
+                        .additional_mass_properties(MassProperties::with_principal_inertia_frame(
+                            Vector::ZERO,
+                            LOWER_MASS,
+                            Vector::new(1.7062e-4, 1.7062e-4, 1.2e-6),
+                            frame,
+                        ))
+                        .can_sleep(false),
+                );
+                let capsule = ColliderBuilder::capsule_z(LOWER_LINK as f32 / 2.0, FOOT_RADIUS)
+                    .position(Pose::from_parts(foot_rel / 2.0, frame))
+                    .density(0.0)
+                    .friction(config.friction as f32)
+                    .friction_combine_rule(CoefficientCombineRule::Average)
+                    .restitution(0.0)
+                    .collision_groups(robot_groups);
+                world.colliders.insert_with_parent(capsule, lower, &mut world.bodies);
+
+                let hip_joint = RevoluteJointBuilder::new(Vector::Y)
+                    .local_anchor1(hip)
+                    .local_anchor2(Vector::ZERO)
+                    .contacts_enabled(false);
+                world.impulse_joints.insert(chassis, upper, hip_joint, true);
+                let knee_joint = RevoluteJointBuilder::new(Vector::Y)
+                    .local_anchor1(knee_local)
+                    .local_anchor2(Vector::ZERO)
+                    .contacts_enabled(false);
+                world.impulse_joints.insert(upper, lower, knee_joint, true);
+                uppers[i] = upper;
+                lowers[i] = lower;
+                // The loop closes in the leg plane, half a chain spacing inwards.
+                foot_anchor[i] = foot_rel - Vector::new(0.0, dir * CHAIN_HALF_SPACING, 0.0);
+            }
+            let (a, b) = (2 * leg_id, 2 * leg_id + 1);
+            let closure = SphericalJointBuilder::new()
+                .local_anchor1(foot_anchor[a])
+                .local_anchor2(foot_anchor[b])
+                .contacts_enabled(false);
+            world.impulse_joints.insert(lowers[a], lowers[b], closure, true);
+        }
+        Self { world, chassis, uppers, lowers, forward, foot_anchor, config }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &RobotConfig {
+        &self.config
+    }
+
+    fn body(&self, h: RigidBodyHandle) -> &RigidBody {
+        &self.world.bodies[h]
+    }
+
+    /// The hip axis in world coordinates (the chassis' y axis).
+    fn hip_axis(&self) -> Vector {
+        *self.body(self.chassis).rotation() * Vector::Y
+    }
+
+    /// Rotation angle of upper body `i` about the hip axis, relative to the chassis.
+    fn joint_angle(&self, i: usize) -> f64 {
+        let rel = self.body(self.chassis).rotation().inverse() * *self.body(self.uppers[i]).rotation();
+        let rel = if rel.w < 0.0 { -rel } else { rel };
+        f64::from(2.0 * rel.y.atan2(rel.w))
+    }
+
+    fn joint_velocity(&self, i: usize) -> f64 {
+        let w = self.body(self.uppers[i]).angvel() - self.body(self.chassis).angvel();
+        f64::from(w.dot(self.hip_axis()))
+    }
+
+    /// Motor angle `i` in the motor convention (pi/2 = upper link horizontal,
+    /// larger = foot lower).
+    pub fn motor_angle(&self, i: usize) -> f64 {
+        let q = self.joint_angle(i);
+        if self.forward[i] { FRAC_PI_2 + q } else { FRAC_PI_2 - q }
+    }
+
+    /// Motor velocity `i` (rad/s) in the motor convention.
+    pub fn motor_velocity(&self, i: usize) -> f64 {
+        let w = self.joint_velocity(i);
+        if self.forward[i] { w } else { -w }
+    }
+
+    /// All eight motor angles.
+    pub fn motor_angles(&self) -> [f64; 8] {
+        std::array::from_fn(|i| self.motor_angle(i))
+    }
+
+    /// Advances one physics step: the motors track `targets` (motor angles)
+    /// through the DC-motor PD law, the PD loop seeing `observed_velocities`
+    /// (the true ones when `None`), and `push` (N, world frame) acts on the
+    /// chassis centre of mass. Returns the eight applied torques.
+    pub fn step(&mut self, targets: &[f64; 8], observed_velocities: Option<&[f64; 8]>, push: [f64; 3]) -> [f64; 8] {
+        let dt = self.config.physics_dt;
+        let axis = self.hip_axis();
+        let mut torques = [0.0; 8];
+        let mut chassis_impulse = Vector::ZERO;
+        for (i, torque) in torques.iter_mut().enumerate() {
+            let (angle, vel) = (self.motor_angle(i), self.motor_velocity(i));
+            let observed = observed_velocities.map_or(vel, |o| o[i]);
+            *torque = self.config.motor.torque(targets[i], angle, observed, vel);
+            let sign = if self.forward[i] { 1.0 } else { -1.0 };
+            let impulse = axis * (sign * *torque * dt) as f32;
+            self.world.bodies[self.uppers[i]].apply_torque_impulse(impulse, true);
+            chassis_impulse -= impulse;
+        }
+        let chassis = &mut self.world.bodies[self.chassis];
+        chassis.apply_torque_impulse(chassis_impulse, true);
+        if push != [0.0; 3] {
+            chassis.apply_impulse(v(push[0] * dt, push[1] * dt, push[2] * dt), true);
+        }
+        self.world.step();
+        torques
+    }
+
+    /// Chassis position (m).
+    pub fn base_position(&self) -> [f64; 3] {
+        let p = self.body(self.chassis).translation();
+        [f64::from(p.x), f64::from(p.y), f64::from(p.z)]
+    }
+
+    /// Chassis linear velocity (m/s, world frame).
+    pub fn base_velocity(&self) -> [f64; 3] {
+        let p = self.body(self.chassis).linvel();
+        [f64::from(p.x), f64::from(p.y), f64::from(p.z)]
+    }
+
+    /// The chassis' forward direction projected on the ground, normalised
+    /// (`[1, 0]` when the chassis points straight up or down).
+    pub fn heading(&self) -> [f64; 2] {
+        let x = *self.body(self.chassis).rotation() * Vector::X;
+        let n = x.x.hypot(x.y);
+        if n < 1e-6 { [1.0, 0.0] } else { [f64::from(x.x / n), f64::from(x.y / n)] }
+    }
+
+    /// World z of the chassis' up axis (1 upright, 0 on its side).
+    pub fn up_z(&self) -> f64 {
+        f64::from((*self.body(self.chassis).rotation() * Vector::Z).z)
+    }
+
+    /// IMU: roll, pitch (rad) and roll rate, pitch rate (rad/s, body frame).
+    pub fn imu(&self) -> [f64; 4] {
+        let b = self.body(self.chassis);
+        let (_yaw, pitch, roll) = b.rotation().to_euler(rapier3d::glamx::EulerRot::ZYX);
+        let w = b.rotation().inverse() * b.angvel();
+        [f64::from(roll), f64::from(pitch), f64::from(w.x), f64::from(w.y)]
+    }
+
+    /// Per leg, the distance between the two lower links' foot points (m):
+    /// how well the loop closure holds.
+    pub fn foot_gaps(&self) -> [f64; 4] {
+        std::array::from_fn(|leg_id| {
+            let p = |i: usize| self.body(self.lowers[i]).position().transform_point(self.foot_anchor[i]);
+            f64::from(p(2 * leg_id).distance(p(2 * leg_id + 1)))
+        })
+    }
+
+    /// World foot positions (m), the mid-point of each leg's two foot anchors.
+    pub fn foot_positions(&self) -> [[f64; 3]; 4] {
+        std::array::from_fn(|leg_id| {
+            let p = |i: usize| self.body(self.lowers[i]).position().transform_point(self.foot_anchor[i]);
+            let m = (p(2 * leg_id) + p(2 * leg_id + 1)) / 2.0;
+            [f64::from(m.x), f64::from(m.y), f64::from(m.z)]
+        })
+    }
+
+    /// Position and orientation quaternion `[px, py, pz, qx, qy, qz, qw]` of
+    /// every body, in [`body_names`] order (body origins: chassis centre,
+    /// hip axes for upper bodies, knees for lower links).
+    pub fn body_poses(&self) -> Vec<[f64; 7]> {
+        std::iter::once(self.chassis)
+            .chain(self.uppers)
+            .chain(self.lowers)
+            .map(|h| {
+                let b = self.body(h);
+                let (p, q) = (b.translation(), *b.rotation());
+                [p.x, p.y, p.z, q.x, q.y, q.z, q.w].map(f64::from)
+            })
+            .collect()
+    }
+
+    /// Total linear momentum of the robot (kg m/s).
+    pub fn momentum(&self) -> [f64; 3] {
+        let mut m = Vector::ZERO;
+        for h in std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers) {
+            let b = self.body(h);
+            m += b.linvel() * b.mass();
+        }
+        [f64::from(m.x), f64::from(m.y), f64::from(m.z)]
+    }
+
+    /// Total mass (kg), as rapier sees it (0 before the first step).
+    pub fn mass(&self) -> f64 {
+        std::iter::once(self.chassis)
+            .chain(self.uppers)
+            .chain(self.lowers)
+            .map(|h| f64::from(self.body(h).mass()))
+            .sum()
+    }
+
+    /// Whether every body's state is finite.
+    pub fn is_finite(&self) -> bool {
+        std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers).all(|h| {
+            let b = self.body(h);
+            b.translation().is_finite() && b.linvel().is_finite() && b.angvel().is_finite() && b.rotation().is_finite()
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stand(robot: &mut Robot, seconds: f64) {
+        let targets = [FRAC_PI_2; 8];
+        for _ in 0..(seconds / robot.config().physics_dt).round() as usize {
+            robot.step(&targets, None, [0.0; 3]);
+        }
+    }
+
+    #[test]
+    fn the_model_weighs_six_kilograms_and_starts_in_the_reference_pose() {
+        let mut r = Robot::new(RobotConfig::default());
+        for i in 0..8 {
+            assert!((r.motor_angle(i) - FRAC_PI_2).abs() < 1e-6, "motor {i}: {}", r.motor_angle(i));
+        }
+        assert!(r.foot_gaps().iter().all(|&g| g < 1e-5), "{:?}", r.foot_gaps());
+        let feet = r.foot_positions();
+        assert!(feet.iter().all(|f| (f[2] - (0.2 - 0.1636)).abs() < 1e-3), "{feet:?}");
+        assert_eq!(body_names().len(), r.body_poses().len());
+        // rapier folds the mass properties in at the first step.
+        r.step(&[FRAC_PI_2; 8], None, [0.0; 3]);
+        assert!((r.mass() - 6.0).abs() < 1e-4, "{}", r.mass());
+        assert!((r.mass() - f64::from(TOTAL_MASS)).abs() < 1e-4);
+    }
+
+    #[test]
+    fn standing_settles_near_the_reference_height_with_the_loop_closed() {
+        let mut r = Robot::new(RobotConfig::default());
+        stand(&mut r, 2.0);
+        let h = r.base_position()[2];
+        assert!(r.is_finite());
+        assert!((0.145..0.175).contains(&h), "height {h}");
+        assert!(r.up_z() > 0.999, "{}", r.up_z());
+        assert!(r.foot_gaps().iter().all(|&g| g < 1e-3), "{:?}", r.foot_gaps());
+    }
+
+    #[test]
+    fn a_positive_motor_torque_increases_the_motor_angle() {
+        // Robot in free fall without gravity or ground: only the motors act.
+        let mut r = Robot::new(RobotConfig { ground: false, gravity: 0.0, ..RobotConfig::default() });
+        let mut targets = [FRAC_PI_2; 8];
+        targets[3] = FRAC_PI_2 + 0.2; // back-left R
+        targets[4] = FRAC_PI_2 - 0.2; // front-right L
+        for _ in 0..200 {
+            r.step(&targets, None, [0.0; 3]);
+        }
+        // Each chain is coupled to its twin through the five-bar: both move the right way.
+        assert!(r.motor_angle(3) > FRAC_PI_2 + 0.05, "{}", r.motor_angle(3));
+        assert!(r.motor_angle(4) < FRAC_PI_2 - 0.05, "{}", r.motor_angle(4));
+    }
+}

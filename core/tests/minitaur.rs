@@ -1,0 +1,181 @@
+//! Physical validation of the Minitaur model and env: each test asserts a
+//! physical fact. Figures worth recording are printed (run with --nocapture).
+
+use std::f64::consts::FRAC_PI_2;
+
+use pmtg_core::config::{Overrides, Value};
+use pmtg_core::env::{Env, EnvKind};
+use pmtg_core::minitaur::env::MinitaurKind;
+use pmtg_core::minitaur::motor::Motor;
+use pmtg_core::minitaur::robot::{self, Robot, RobotConfig};
+use pmtg_core::rng::Rng;
+
+/// PyBullet's model rests at 0.157-0.166 m; the middle of that range.
+const NOMINAL_HEIGHT: f32 = 0.1615;
+
+struct Run {
+    env: Box<dyn Env>,
+    rng: Rng,
+    obs: Vec<f32>,
+    info: Vec<f32>,
+    keys: Vec<String>,
+}
+
+impl Run {
+    fn new(pairs: &[(&str, Value)], seed: u64) -> Self {
+        let kind = MinitaurKind::new();
+        let o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), v.clone())).collect();
+        let mut env = kind.make(&kind.schema().resolve(&o).unwrap()).unwrap();
+        let mut rng = Rng::new(seed);
+        let mut obs = vec![0.0; env.spec().observation.dim()];
+        let mut info = vec![0.0; env.spec().info_keys.len()];
+        env.reset(&mut rng, &mut obs, &mut info);
+        let keys = env.spec().info_keys.clone();
+        Self { env, rng, obs, info, keys }
+    }
+    fn get(&self, key: &str) -> f32 {
+        self.info[self.keys.iter().position(|k| k == key).unwrap()]
+    }
+    /// Steps `action` for `seconds`; returns the steps done before a fall (if any).
+    fn run(&mut self, action: &[f32], seconds: f64, mut each: impl FnMut(&Run)) -> Result<usize, usize> {
+        let n = (seconds / 0.01).round() as usize;
+        for k in 0..n {
+            let tr = self.env.step(action, &mut self.rng, &mut self.obs, &mut self.info);
+            assert!(self.obs.iter().all(|v| v.is_finite()) && self.info.iter().all(|v| v.is_finite()));
+            each(self);
+            if tr.terminated {
+                return Err(k + 1);
+            }
+        }
+        Ok(n)
+    }
+}
+
+fn no_pushes() -> (&'static str, Value) {
+    ("pushes", Value::Flag(false))
+}
+
+/// TG-only walk: zero residual, f = 2 Hz, alpha = 0.4 rad, h = 0.
+fn walk_action() -> [f32; 11] {
+    let mut a = [0.0; 11];
+    a[8] = 2.0;
+    a[9] = 0.4;
+    a
+}
+
+#[test]
+fn neutral_action_stands_ten_seconds_at_the_nominal_height() {
+    // Zero residual, TG amplitude 0 (alpha and the TG's own extension terms).
+    let cfg =
+        [no_pushes(), ("tg_extension_amplitude", Value::Number(0.0)), ("tg_extension_difference", Value::Number(0.0))];
+    let mut r = Run::new(&cfg, 0);
+    let mut worst: f32 = 0.0;
+    let steps = r.run(&[0.0; 11], 10.0, |r| worst = worst.max((r.get("body_height") - NOMINAL_HEIGHT).abs()));
+    assert_eq!(steps, Ok(1000), "fell");
+    assert!(worst < 0.01, "height off the nominal by {worst} m");
+    println!(
+        "neutral stand: height {:.4} m after 10 s (nominal {NOMINAL_HEIGHT}), worst deviation {worst:.4} m",
+        r.get("body_height")
+    );
+    // The reactive controller's zero action is the same neutral stance.
+    let mut r = Run::new(&[no_pushes(), ("controller", Value::Text("reactive".into()))], 0);
+    assert_eq!(r.run(&[0.0; 8], 10.0, |_| {}), Ok(1000));
+    assert!((r.get("body_height") - NOMINAL_HEIGHT).abs() < 0.01);
+}
+
+#[test]
+fn tg_only_walk_does_not_fall_in_five_seconds_and_keeps_the_loops_closed() {
+    let mut r = Run::new(&[no_pushes()], 0);
+    let mut gap: f32 = 0.0;
+    let outcome = r.run(&walk_action(), 25.0, |r| gap = gap.max(r.get("loop_gap_max")));
+    let survived = outcome.unwrap_or_else(|k| k);
+    assert!(survived >= 500, "the TG-only walk fell after {survived} steps");
+    assert!(gap < 1e-3, "loop closure opened to {:.3} mm", gap * 1e3);
+    println!(
+        "TG-only walk (f 2 Hz, alpha 0.4): {outcome:?} steps, forward {:.2} m in {:.1} s, max loop gap {:.3} mm",
+        r.get("distance"),
+        survived as f64 * 0.01,
+        gap * 1e3
+    );
+}
+
+#[test]
+fn tg_only_bound_is_recorded() {
+    let mut r =
+        Run::new(&[no_pushes(), ("gait", Value::Text("bound".into())), ("tg_swing_fraction", Value::Number(0.5))], 0);
+    let mut a = walk_action();
+    a[8] = 1.5;
+    a[9] = 0.3;
+    let outcome = r.run(&a, 10.0, |_| {});
+    // The paper's open-loop bound fails at once; here it is recorded, not required.
+    println!("TG-only bound (f 1.5 Hz, alpha 0.3, beta 0.5): {outcome:?}, forward {:.2} m", r.get("distance"));
+    assert!(r.get("body_height").is_finite());
+}
+
+#[test]
+fn a_push_changes_momentum_by_its_impulse() {
+    // Free-floating robot (no ground, no gravity): only the push is external.
+    let mut robot = Robot::new(RobotConfig { ground: false, gravity: 0.0, ..RobotConfig::default() });
+    let hold = [FRAC_PI_2; 8];
+    robot.step(&hold, None, [0.0; 3]);
+    let before = robot.momentum();
+    let (force, steps) = ([10.0, 0.0, 60.0], 50); // 0.1 s at 2 ms
+    for _ in 0..steps {
+        robot.step(&hold, None, force);
+    }
+    let after = robot.momentum();
+    let impulse = [force[0] * 0.1, force[1] * 0.1, force[2] * 0.1];
+    for k in 0..3 {
+        assert!(
+            (after[k] - before[k] - impulse[k]).abs() < 0.01 * 6.0,
+            "axis {k}: {} vs {}",
+            after[k] - before[k],
+            impulse[k]
+        );
+    }
+    let dv = (after[0] - before[0]) / robot.mass();
+    assert!((dv - 1.0 / 6.0).abs() < 2e-3, "horizontal velocity change {dv}, impulse / mass = {}", 1.0 / 6.0);
+}
+
+#[test]
+fn the_explicit_pd_is_stable_at_the_default_dt_and_unstable_gains_are_refused() {
+    let m = Motor::default();
+    let r = robot::pd_stability_ratio(&m, 0.002);
+    assert!(r < 2.0, "damping x dt / inertia = {r}");
+    println!("PD stability ratio at 2 ms, kd 0.02: {r:.3} (stable below 2)");
+    let kind = MinitaurKind::new();
+    let o = Overrides::from([("kd".to_owned(), Value::Number(0.2))]);
+    let err = kind.make(&kind.schema().resolve(&o).unwrap()).unwrap_err().to_string();
+    assert!(err.contains("config.kd: 0.2 makes the explicit motor PD unstable"), "{err}");
+    // The same kd is fine at a smaller physics step.
+    let o = Overrides::from([("kd".to_owned(), Value::Number(0.2)), ("physics_dt".to_owned(), Value::Number(0.0002))]);
+    assert!(kind.make(&kind.schema().resolve(&o).unwrap()).is_ok());
+}
+
+#[test]
+fn huge_pushes_never_put_nan_in_front_of_the_client() {
+    let cfg = [
+        ("push_count", Value::Integer(20)),
+        ("push_vertical_max", Value::Number(1e4)),
+        ("push_horizontal_max", Value::Number(1e4)),
+        ("push_duration_max", Value::Number(1.0)),
+        ("episode_seconds", Value::Number(3.0)),
+    ];
+    let mut r = Run::new(&cfg, 3);
+    let spec = r.env.spec().observation.clone();
+    let _ = r.run(&walk_action(), 3.0, |r| assert!(spec.contains(&r.obs), "{:?}", r.obs));
+}
+
+#[test]
+fn noise_latency_and_pushes_are_deterministic_per_seed() {
+    let cfg =
+        [("imu_noise", Value::Number(0.05)), ("latency", Value::Number(0.02)), ("episode_seconds", Value::Number(2.0))];
+    let trace = |seed| {
+        let mut r = Run::new(&cfg, seed);
+        let mut t = Vec::new();
+        let _ = r.run(&walk_action(), 2.0, |r| t.extend(r.obs.iter().chain(&r.info).map(|v| v.to_bits())));
+        t
+    };
+    assert_eq!(trace(5), trace(5));
+    assert_ne!(trace(5), trace(6));
+}
