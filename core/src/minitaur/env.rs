@@ -194,6 +194,17 @@ impl EnvKind for MinitaurKind {
     }
 }
 
+/// What one control step did, for the info row.
+#[derive(Debug, Clone, Copy, Default)]
+struct StepRecord {
+    u: [f64; 8],
+    params: [f64; 3],
+    speed: f64,
+    push: [f64; 3],
+    fell: bool,
+    error: bool,
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Push {
     start: f64,
@@ -461,20 +472,12 @@ impl Minitaur {
         self.last_obs.copy_from_slice(obs);
     }
 
-    fn write_info(
-        &self,
-        info: &mut [f32],
-        u: &[f64; 8],
-        params: [f64; 3],
-        speed: f64,
-        push: [f64; 3],
-        fell: bool,
-        error: bool,
-    ) {
+    fn write_info(&self, info: &mut [f32], r: &StepRecord) {
         let base = self.robot.base_position();
         let gaps = self.robot.foot_gaps();
+        let (u, params) = (&r.u, &r.params);
         let head = [
-            speed,
+            r.speed,
             self.target_speed(self.time),
             params[0],
             params[1],
@@ -489,16 +492,16 @@ impl Minitaur {
             u[5],
             u[7],
             base[2],
-            push.iter().map(|f| f * f).sum::<f64>().sqrt(),
-            f64::from(u8::from(fell)),
-            f64::from(u8::from(error)),
+            r.push.iter().map(|f| f * f).sum::<f64>().sqrt(),
+            f64::from(u8::from(r.fell)),
+            f64::from(u8::from(r.error)),
             gaps.iter().copied().fold(0.0, f64::max),
             base[0],
         ];
         for (slot, v) in info.iter_mut().zip(head) {
             *slot = if v.is_finite() { v as f32 } else { 0.0 };
         }
-        if self.s.poses && !error {
+        if self.s.poses && !r.error {
             for (k, pose) in self.robot.body_poses().iter().enumerate() {
                 for (j, v) in pose.iter().enumerate() {
                     info[INFO_KEYS.len() + 7 * k + j] = *v as f32;
@@ -538,7 +541,7 @@ impl Env for Minitaur {
         self.sample_pushes(rng);
         self.observe(rng, obs);
         info.iter_mut().for_each(|v| *v = 0.0);
-        self.write_info(info, &[0.0; 8], [0.0; 3], 0.0, [0.0; 3], false, false);
+        self.write_info(info, &StepRecord::default());
     }
 
     fn step(&mut self, action: &[f32], rng: &mut Rng, obs: &mut [f32], info: &mut [f32]) -> Transition {
@@ -574,7 +577,7 @@ impl Env for Minitaur {
             // A physics blow-up ends the episode; the client never sees NaN.
             obs.copy_from_slice(&self.last_obs);
             info.iter_mut().for_each(|v| *v = 0.0);
-            self.write_info(info, &u, params, 0.0, push, true, true);
+            self.write_info(info, &StepRecord { u, params, push, fell: true, error: true, ..StepRecord::default() });
             return Transition { reward: 0.0, terminated: true, truncated: false };
         }
         let end = self.robot.base_position();
@@ -583,7 +586,7 @@ impl Env for Minitaur {
         let reward = self.reward(speed, target);
         let fell = self.robot.up_z() < FALL_UP_Z || end[2] < self.s.fall_height;
         self.observe(rng, obs);
-        self.write_info(info, &u, params, speed, push, fell, false);
+        self.write_info(info, &StepRecord { u, params, speed, push, fell, error: false });
         Transition { reward: reward as f32, terminated: fell, truncated: truncated && !fell }
     }
 }
