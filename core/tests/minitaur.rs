@@ -73,7 +73,7 @@ fn neutral_action_stands_ten_seconds_at_the_nominal_height() {
     let steps = r.run(&[0.0; 11], 10.0, |r| worst = worst.max((r.get("body_height") - NOMINAL_HEIGHT).abs()));
     assert_eq!(steps, Ok(1000), "fell");
     assert!(worst < 0.01, "height off the nominal by {worst} m");
-    println!(
+    eprintln!(
         "neutral stand: height {:.4} m after 10 s (nominal {NOMINAL_HEIGHT}), worst deviation {worst:.4} m",
         r.get("body_height")
     );
@@ -91,7 +91,7 @@ fn tg_only_walk_does_not_fall_in_five_seconds_and_keeps_the_loops_closed() {
     let survived = outcome.unwrap_or_else(|k| k);
     assert!(survived >= 500, "the TG-only walk fell after {survived} steps");
     assert!(gap < 1e-3, "loop closure opened to {:.3} mm", gap * 1e3);
-    println!(
+    eprintln!(
         "TG-only walk (f 2 Hz, alpha 0.4): {outcome:?} steps, forward {:.2} m in {:.1} s, max loop gap {:.3} mm",
         r.get("distance"),
         survived as f64 * 0.01,
@@ -108,7 +108,7 @@ fn tg_only_bound_is_recorded() {
     a[9] = 0.3;
     let outcome = r.run(&a, 10.0, |_| {});
     // The paper's open-loop bound fails at once; here it is recorded, not required.
-    println!("TG-only bound (f 1.5 Hz, alpha 0.3, beta 0.5): {outcome:?}, forward {:.2} m", r.get("distance"));
+    eprintln!("TG-only bound (f 1.5 Hz, alpha 0.3, beta 0.5): {outcome:?}, forward {:.2} m", r.get("distance"));
     assert!(r.get("body_height").is_finite());
 }
 
@@ -142,7 +142,7 @@ fn the_explicit_pd_is_stable_at_the_default_dt_and_unstable_gains_are_refused() 
     let m = Motor::default();
     let r = robot::pd_stability_ratio(&m, 0.002);
     assert!(r < 2.0, "damping x dt / inertia = {r}");
-    println!("PD stability ratio at 2 ms, kd 0.02: {r:.3} (stable below 2)");
+    eprintln!("PD stability ratio at 2 ms, kd 0.02: {r:.3} (stable below 2)");
     let kind = MinitaurKind::new();
     let o = Overrides::from([("kd".to_owned(), Value::Number(0.2))]);
     let err = kind.make(&kind.schema().resolve(&o).unwrap()).unwrap_err().to_string();
