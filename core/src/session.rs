@@ -79,6 +79,19 @@ pub struct StepOutput {
     pub final_infos: Option<Vec<f32>>,
 }
 
+/// A copy whose step is estimated above this runs in parallel with the
+/// other copies of its batch.
+const PARALLEL_STEP_COST: std::time::Duration = std::time::Duration::from_micros(50);
+
+#[derive(Debug, Default)]
+struct SlotStep {
+    reward: f32,
+    terminated: bool,
+    truncated: bool,
+    /// SAME_STEP: the ended episode's last observation and info.
+    last: Option<(Vec<f32>, Vec<f32>)>,
+}
+
 #[derive(Debug)]
 struct Slot {
     env: Box<dyn Env>,
@@ -250,27 +263,45 @@ impl Session {
             final_observations: same_step.then(|| vec![0.0; n * od]),
             final_infos: same_step.then(|| vec![0.0; n * id]),
         };
-        for (i, slot) in self.slots.iter_mut().enumerate() {
-            let obs = &mut self.obs[i * od..(i + 1) * od];
-            let info = &mut self.info[i * id..(i + 1) * id];
+        let step_one = |(i, ((slot, obs), info)): (usize, ((&mut Slot, &mut [f32]), &mut [f32]))| -> SlotStep {
             if slot.ended {
                 // NEXT_STEP: this step is the reset; the action is ignored.
                 slot.env.reset(&mut slot.rng, obs, info);
                 slot.ended = false;
-                continue;
+                return SlotStep::default();
             }
             let tr = slot.env.step(&actions[i * ad..(i + 1) * ad], &mut slot.rng, obs, info);
-            out.rewards[i] = tr.reward;
-            out.terminated[i] = u8::from(tr.terminated);
-            out.truncated[i] = u8::from(tr.truncated);
+            let mut r = SlotStep { reward: tr.reward, terminated: tr.terminated, truncated: tr.truncated, last: None };
             if tr.terminated || tr.truncated {
-                if let (Some(fo), Some(fi)) = (&mut out.final_observations, &mut out.final_infos) {
-                    fo[i * od..(i + 1) * od].copy_from_slice(obs);
-                    fi[i * id..(i + 1) * id].copy_from_slice(info);
+                if same_step {
+                    r.last = Some((obs.to_vec(), info.to_vec()));
                     slot.env.reset(&mut slot.rng, obs, info);
                 } else {
                     slot.ended = true;
                 }
+            }
+            r
+        };
+        fn rows(buf: &mut [f32], n: usize, dim: usize) -> Vec<&mut [f32]> {
+            if dim == 0 { (0..n).map(|_| <&mut [f32]>::default()).collect() } else { buf.chunks_mut(dim).collect() }
+        }
+        let slots = self.slots.iter_mut().zip(rows(&mut self.obs, n, od)).zip(rows(&mut self.info, n, id));
+        // Heavy envs (physics) step their copies in parallel across cores;
+        // each copy owns its random stream, so the result is the same.
+        let results: Vec<SlotStep> = if n > 1 && self.step_cost >= PARALLEL_STEP_COST * n as u32 {
+            use rayon::prelude::*;
+            let slots: Vec<_> = slots.enumerate().collect();
+            slots.into_par_iter().map(step_one).collect()
+        } else {
+            slots.enumerate().map(step_one).collect()
+        };
+        for (i, r) in results.into_iter().enumerate() {
+            out.rewards[i] = r.reward;
+            out.terminated[i] = u8::from(r.terminated);
+            out.truncated[i] = u8::from(r.truncated);
+            if let (Some((o, f)), Some(fo), Some(fi)) = (r.last, &mut out.final_observations, &mut out.final_infos) {
+                fo[i * od..(i + 1) * od].copy_from_slice(&o);
+                fi[i * id..(i + 1) * id].copy_from_slice(&f);
             }
         }
         out.observations = self.obs.clone();

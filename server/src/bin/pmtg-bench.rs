@@ -1,7 +1,10 @@
-//! `pmtg-bench`: throughput and latency of the figure-eight env, in-process
-//! and through the server (unary and streaming), for one env and a batch.
+//! `pmtg-bench`: throughput and latency of an env (figure-eight or minitaur),
+//! in-process and through the server (unary and streaming), for one env and a batch.
 //!
-//! `cargo run --release -p pmtg-server --bin pmtg-bench -- [--steps N] [--target ADDR]`
+//! `cargo run --release -p pmtg-server --bin pmtg-bench -- [--env ID] [--steps N] [--batch N] [--target ADDR]`
+//!
+//! The minitaur runs the TG-only walk (zero residual, f 2 Hz, alpha 0.4) with
+//! pushes on, so no episode ends early.
 //! Without `--target` it starts a server in this process on 127.0.0.1:0
 //! (its own runtime, so client and server do not share worker threads).
 
@@ -14,8 +17,11 @@ use pmtg_server::proto::{self, session_request::Request as Rq, session_response:
 use pmtg_server::{ServerConfig, encode_f32};
 
 #[derive(Debug, Parser)]
-#[command(about = "Benchmark the figure-eight env in-process and over gRPC")]
+#[command(about = "Benchmark an env in-process and over gRPC")]
 struct Args {
+    /// The env: figure-eight or minitaur.
+    #[arg(long, default_value = "figure-eight")]
+    env: String,
     /// Steps per measurement (single-env runs; batches run steps / 8).
     #[arg(long, default_value_t = 20_000)]
     steps: usize,
@@ -27,8 +33,14 @@ struct Args {
     batch: usize,
 }
 
-fn actions(n: usize, rows: usize) -> Vec<Vec<f32>> {
+fn actions(env: &str, n: usize, rows: usize) -> Vec<Vec<f32>> {
     let mut r = Rng::new(1);
+    if env == "minitaur" {
+        let mut walk = vec![0.0f32; 11];
+        walk[8] = 2.0;
+        walk[9] = 0.4;
+        return vec![walk.repeat(rows)];
+    }
     (0..n).map(|_| (0..rows * 4).map(|_| r.range(-1.0, 1.0) as f32).collect()).collect()
 }
 
@@ -55,14 +67,14 @@ fn report(name: &str, envs: usize, s: &Stats) {
     );
 }
 
-fn in_process(steps: usize, envs: usize) -> Stats {
+fn in_process(env: &str, steps: usize, envs: usize) -> Stats {
     let catalog = Catalog::standard();
-    let kind = catalog.get("figure-eight").expect("figure-eight");
+    let kind = catalog.get(env).expect("known env");
     let seeds = (0..envs as u64).collect();
     let mut s =
         Session::new("bench", kind.as_ref(), &Overrides::new(), seeds, AutoresetMode::NextStep).expect("session");
     s.reset(&SeedSpec::Continue, None).expect("reset");
-    let acts = actions(1024, envs);
+    let acts = actions(env, 1024, envs);
     let mut lat = Vec::with_capacity(steps);
     let start = Instant::now();
     for k in 0..steps {
@@ -73,15 +85,13 @@ fn in_process(steps: usize, envs: usize) -> Stats {
     stats(&mut lat, start.elapsed())
 }
 
-async fn unary(client: &Client, steps: usize, envs: usize) -> Stats {
-    let mut s = client
-        .create("figure-eight", &Overrides::new(), envs, &SeedSpec::Base(0), AutoresetMode::NextStep)
-        .await
-        .expect("create");
+async fn unary(client: &Client, env: &str, steps: usize, envs: usize) -> Stats {
+    let mut s =
+        client.create(env, &Overrides::new(), envs, &SeedSpec::Base(0), AutoresetMode::NextStep).await.expect("create");
     s.reset(&SeedSpec::Continue, None).await.expect("reset");
-    let acts = actions(1024, envs);
-    for a in acts.iter().take(200) {
-        s.step(a).await.expect("warm-up");
+    let acts = actions(env, 1024, envs);
+    for k in 0..steps.min(200) / 4 {
+        s.step(&acts[k % acts.len()]).await.expect("warm-up");
     }
     let mut lat = Vec::with_capacity(steps);
     let start = Instant::now();
@@ -95,13 +105,13 @@ async fn unary(client: &Client, steps: usize, envs: usize) -> Stats {
     stats(&mut lat, total)
 }
 
-async fn stream(client: &Client, steps: usize, envs: usize) -> Stats {
+async fn stream(client: &Client, env: &str, steps: usize, envs: usize) -> Stats {
     let mut st = client.stream().await.expect("stream");
-    let req = create_request("figure-eight", &Overrides::new(), envs, &SeedSpec::Base(0), AutoresetMode::NextStep);
+    let req = create_request(env, &Overrides::new(), envs, &SeedSpec::Base(0), AutoresetMode::NextStep);
     let Rs::Create(c) = st.call(Rq::Create(req)).await.expect("create") else { panic!("create") };
     let id = c.session_id;
     st.call(Rq::Reset(proto::ResetRequest { session_id: id.clone(), ..Default::default() })).await.expect("reset");
-    let acts: Vec<Vec<u8>> = actions(1024, envs).iter().map(|a| encode_f32(a)).collect();
+    let acts: Vec<Vec<u8>> = actions(env, 1024, envs).iter().map(|a| encode_f32(a)).collect();
     let step =
         |k: usize| Rq::Step(proto::StepRequest { session_id: id.clone(), actions: acts[k % acts.len()].clone() });
     for k in 0..200 {
@@ -122,9 +132,15 @@ async fn stream(client: &Client, steps: usize, envs: usize) -> Stats {
 fn main() {
     let args = Args::parse();
     let batch_steps = (args.steps / 8).max(100);
-    println!("pmtg-bench: figure-eight (pmtg controller), {} steps per single-env run", args.steps);
-    report("in-process", 1, &in_process(args.steps, 1));
-    report("in-process batch", args.batch, &in_process(batch_steps, args.batch));
+    let env = args.env.as_str();
+    println!(
+        "pmtg-bench: {env} (pmtg controller), {} steps per single-env run, {} per batch run, {} cores",
+        args.steps,
+        batch_steps,
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    report("in-process", 1, &in_process(env, args.steps, 1));
+    report("in-process batch", args.batch, &in_process(env, batch_steps, args.batch));
 
     let server_rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("rt");
     let (target, _stop) = match &args.target {
@@ -146,9 +162,9 @@ fn main() {
     let client_rt = tokio::runtime::Builder::new_current_thread().enable_all().build().expect("rt");
     client_rt.block_on(async {
         let client = Client::connect(&target).await.expect("connect");
-        report("remote unary (Rust client)", 1, &unary(&client, args.steps, 1).await);
-        report("remote stream (Rust client)", 1, &stream(&client, args.steps, 1).await);
-        report("remote unary batch (Rust client)", args.batch, &unary(&client, batch_steps, args.batch).await);
-        report("remote stream batch (Rust client)", args.batch, &stream(&client, batch_steps, args.batch).await);
+        report("remote unary (Rust client)", 1, &unary(&client, env, args.steps, 1).await);
+        report("remote stream (Rust client)", 1, &stream(&client, env, args.steps, 1).await);
+        report("remote unary batch (Rust client)", args.batch, &unary(&client, env, batch_steps, args.batch).await);
+        report("remote stream batch (Rust client)", args.batch, &stream(&client, env, batch_steps, args.batch).await);
     });
 }
