@@ -83,6 +83,9 @@ pub struct StepOutput {
 /// other copies of its batch.
 const PARALLEL_STEP_COST: std::time::Duration = std::time::Duration::from_micros(50);
 
+/// One copy's share of a batched step: its index, slot, observation and info rows.
+type SlotRow<'a> = (usize, ((&'a mut Slot, &'a mut [f32]), &'a mut [f32]));
+
 #[derive(Debug, Default)]
 struct SlotStep {
     reward: f32,
@@ -263,7 +266,7 @@ impl Session {
             final_observations: same_step.then(|| vec![0.0; n * od]),
             final_infos: same_step.then(|| vec![0.0; n * id]),
         };
-        let step_one = |(i, ((slot, obs), info)): (usize, ((&mut Slot, &mut [f32]), &mut [f32]))| -> SlotStep {
+        let step_one = |(i, ((slot, obs), info)): SlotRow<'_>| -> SlotStep {
             if slot.ended {
                 // NEXT_STEP: this step is the reset; the action is ignored.
                 slot.env.reset(&mut slot.rng, obs, info);
