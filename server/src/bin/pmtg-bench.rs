@@ -36,7 +36,7 @@ struct Args {
 fn actions(env: &str, n: usize, rows: usize) -> Vec<Vec<f32>> {
     let mut r = Rng::new(1);
     if env == "minitaur" {
-        let mut walk = vec![0.0f32; 11];
+        let mut walk = [0.0f32; 11];
         walk[8] = 2.0;
         walk[9] = 0.4;
         return vec![walk.repeat(rows)];
