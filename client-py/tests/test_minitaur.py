@@ -1,0 +1,41 @@
+"""The minitaur env through the client: specs, info names, batched stepping."""
+from __future__ import annotations
+
+import numpy as np
+
+import pmtg_client
+
+INFO = {"forward_speed", "target_speed", "tg_frequency", "tg_amplitude", "tg_height", "tg_phase", "body_height",
+        "push_force", "fell"} | {f"swing_{i}" for i in range(4)} | {f"extension_{i}" for i in range(4)}
+
+
+def walk(n: int = 1) -> np.ndarray:
+    a = np.zeros((n, 11), np.float32)
+    a[:, 8], a[:, 9] = 2.0, 0.4  # TG-only walk: f 2 Hz, alpha 0.4
+    return a
+
+
+def test_pmtg_minitaur_specs_and_info(target):
+    env = pmtg_client.make("minitaur", target=target, seed=0, episode_seconds=0.3, pushes=False)
+    assert env.observation_space.shape == (7,) and env.action_space.shape == (11,)
+    assert env.pmtg_spec.action.element_names[8:] == ("tg_frequency", "tg_amplitude", "tg_height")
+    obs, info = env.reset()
+    assert INFO <= set(info)
+    assert 0.14 < info["body_height"] < 0.18
+    for _ in range(30):
+        obs, reward, term, trunc, info = env.step(walk()[0])
+        assert env.observation_space.contains(obs) and 0.0 <= reward <= 0.4 and not term
+    assert trunc and info["tg_frequency"] == 2.0
+    env.close()
+
+
+def test_reactive_minitaur_and_a_batch(target):
+    env = pmtg_client.make("minitaur", target=target, controller="reactive", episode_seconds=0.1)
+    assert env.observation_space.shape == (5,) and env.action_space.shape == (8,)
+    env.close()
+    venv = pmtg_client.make_vec("minitaur", 2, target=target, seed=1, episode_seconds=0.05, autoreset_mode="same_step")
+    venv.reset()
+    for _ in range(5):
+        obs, rewards, term, trunc, infos = venv.step(walk(2))
+    assert trunc.all() and infos["_final_obs"].all() and obs.shape == (2, 7)
+    venv.close()
