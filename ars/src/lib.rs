@@ -1,0 +1,11 @@
+//! `pmtg-ars`: Augmented Random Search for linear PMTG policies.
+//!
+//! * [`trainer`]: ARS V2-t, resumable.
+//! * [`backend`]: rollouts in-process (all cores) or on pmtg-servers.
+//! * [`policy`]: the linear policy and its language-neutral JSON file.
+//! * [`normalizer`]: running observation statistics.
+
+pub mod backend;
+pub mod normalizer;
+pub mod policy;
+pub mod trainer;

@@ -1,0 +1,297 @@
+//! `pmtg-ars`: train a linear PMTG policy with ARS, and evaluate it.
+//!
+//! `pmtg-ars train` runs in-process by default (no server to start); with
+//! `--target HOST:PORT` (repeatable) the rollouts run on pmtg-servers.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Parser, Subcommand};
+use pmtg_ars::backend::{Backend, InProcess, Remote};
+use pmtg_ars::policy::{Output, PolicyFile, write_atomic};
+use pmtg_ars::trainer::{Eval, Hyper, TrainState};
+use pmtg_core::{Overrides, Value};
+
+#[derive(Debug, Parser)]
+#[command(version, about = "Augmented Random Search for linear PMTG policies")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Debug, Subcommand)]
+enum Cmd {
+    /// Train a policy (in-process unless --target is given).
+    Train(TrainArgs),
+    /// Run a saved policy for one episode and write its summary and trace.
+    Eval(EvalArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct TrainArgs {
+    /// Environment id.
+    #[arg(long, default_value = "minitaur")]
+    env: String,
+    /// Env config override KEY=VALUE (repeatable), e.g. --config v_max=0.8.
+    #[arg(long = "config", value_name = "KEY=VALUE")]
+    config: Vec<String>,
+    /// A TOML file with optional [hyper] (ARS settings) and [env] (config) tables;
+    /// command-line flags override it.
+    #[arg(long)]
+    config_file: Option<PathBuf>,
+    /// Directions per iteration (default 8).
+    #[arg(long)]
+    directions: Option<usize>,
+    /// Directions used in each update (default 4).
+    #[arg(long)]
+    top: Option<usize>,
+    /// Step size (default 0.02).
+    #[arg(long)]
+    step_size: Option<f64>,
+    /// Exploration noise std (default 0.03).
+    #[arg(long)]
+    noise: Option<f64>,
+    /// Run seed (default 0).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Training rollout budget (default 1000).
+    #[arg(long)]
+    max_rollouts: Option<usize>,
+    /// Policy output mapping: clip or tanh (default clip).
+    #[arg(long, value_parser = parse_output)]
+    output: Option<Output>,
+    /// Run folder: policy.json, state.json and curve.csv, rewritten after every iteration.
+    #[arg(long, default_value = "runs/ars")]
+    out: PathBuf,
+    /// Continue the run in --out from its state.json.
+    #[arg(long)]
+    resume: bool,
+    /// A pmtg-server to run rollouts on (repeatable); none: in-process.
+    #[arg(long)]
+    target: Vec<String>,
+    /// Stop after this many iterations in this invocation (to test resuming).
+    #[arg(long, hide = true)]
+    stop_after: Option<usize>,
+}
+
+#[derive(Debug, clap::Args)]
+struct EvalArgs {
+    /// The policy JSON.
+    #[arg(long)]
+    policy: PathBuf,
+    /// Episode seed.
+    #[arg(long, default_value_t = Hyper::default().eval_seed)]
+    seed: u64,
+    /// Pushes on or off (default: as the policy's config).
+    #[arg(long)]
+    pushes: Option<bool>,
+    /// Folder for summary.json and trace.csv.
+    #[arg(long, default_value = "runs/eval")]
+    out: PathBuf,
+    /// A pmtg-server to run on; none: in-process.
+    #[arg(long)]
+    target: Option<String>,
+}
+
+fn parse_output(s: &str) -> Result<Output, String> {
+    match s {
+        "clip" => Ok(Output::Clip),
+        "tanh" => Ok(Output::Tanh),
+        _ => Err(format!("{s:?} is not clip or tanh")),
+    }
+}
+
+fn parse_value(s: &str) -> Value {
+    match s {
+        "true" => Value::Flag(true),
+        "false" => Value::Flag(false),
+        _ => s
+            .parse::<i64>()
+            .map(Value::Integer)
+            .or_else(|_| s.parse::<f64>().map(Value::Number))
+            .unwrap_or(Value::Text(s.to_owned())),
+    }
+}
+
+fn parse_overrides(pairs: &[String], into: &mut Overrides) -> Result<(), String> {
+    for p in pairs {
+        let (k, v) = p.split_once('=').ok_or_else(|| format!("--config {p:?}: expected KEY=VALUE"))?;
+        into.insert(k.trim().to_owned(), parse_value(v.trim()));
+    }
+    Ok(())
+}
+
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileConfig {
+    #[serde(default)]
+    hyper: Option<Hyper>,
+    #[serde(default)]
+    env: Option<std::collections::BTreeMap<String, Value>>,
+}
+
+fn backend(targets: &[String], env: &str, overrides: &Overrides) -> Result<Box<dyn Backend>, String> {
+    Ok(if targets.is_empty() {
+        Box::new(InProcess::new(env, overrides)?)
+    } else {
+        Box::new(Remote::new(targets, env, overrides)?)
+    })
+}
+
+fn overrides_of(config: &pmtg_core::Config) -> Overrides {
+    config.values().clone()
+}
+
+fn say(line: &str) {
+    #[allow(clippy::print_stderr)]
+    {
+        eprintln!("{line}");
+    }
+}
+
+fn fmt_eval(e: &Eval) -> String {
+    let err = e.mean_abs_speed_error.map(|v| format!(", speed error {v:.3} m/s")).unwrap_or_default();
+    format!("eval return {:.2} over {} steps{}{err}", e.ret, e.steps, if e.fell { " (fell)" } else { "" })
+}
+
+fn save(out: &Path, state: &TrainState) -> Result<(), String> {
+    let n = state.inputs;
+    let policy = PolicyFile {
+        env: state.env.clone(),
+        config: state.config.clone(),
+        weights: state.weights.chunks(n).map(|r| r.to_vec()).collect(),
+        obs_mean: state.stats.mean.clone(),
+        obs_std: state.stats.std(),
+        output: state.hyper.output,
+    };
+    policy.save(&out.join("policy.json"))?;
+    write_atomic(&out.join("curve.csv"), state.curve_csv().as_bytes())?;
+    let s = serde_json::to_string(state).map_err(|e| e.to_string())?;
+    write_atomic(&out.join("state.json"), s.as_bytes())
+}
+
+fn train(a: TrainArgs) -> Result<(), String> {
+    std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
+    let state_path = a.out.join("state.json");
+    let (mut state, mut backend) = if a.resume {
+        let text =
+            std::fs::read_to_string(&state_path).map_err(|e| format!("--resume: {}: {e}", state_path.display()))?;
+        let state: TrainState = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", state_path.display()))?;
+        let b = backend(&a.target, &state.env, &overrides_of(&state.config))?;
+        say(&format!("resuming {} at iteration {} ({} rollouts)", a.out.display(), state.iteration, state.rollouts));
+        (state, b)
+    } else {
+        if state_path.exists() {
+            return Err(format!("{} already holds a run: pass --resume, or choose another --out", a.out.display()));
+        }
+        let file: FileConfig = match &a.config_file {
+            Some(p) => {
+                let text = std::fs::read_to_string(p).map_err(|e| format!("--config-file {}: {e}", p.display()))?;
+                toml::from_str(&text).map_err(|e| format!("--config-file {}: {e}", p.display()))?
+            }
+            None => FileConfig::default(),
+        };
+        let mut hyper = file.hyper.unwrap_or_default();
+        macro_rules! set {
+            ($($f:ident),*) => { $( if let Some(v) = a.$f { hyper.$f = v; } )* };
+        }
+        set!(directions, top, step_size, noise, seed, max_rollouts, output);
+        hyper.validate()?;
+        let mut overrides: Overrides = file.env.unwrap_or_default();
+        parse_overrides(&a.config, &mut overrides)?;
+        let b = backend(&a.target, &a.env, &overrides)?;
+        (TrainState::new(hyper, &a.env, b.as_ref()), b)
+    };
+    let where_ = if a.target.is_empty() { "in-process".to_owned() } else { format!("on {}", a.target.join(", ")) };
+    say(&format!(
+        "training {} ({} inputs x {} outputs = {} weights) {where_}: {} directions, top {}, step {}, noise {}, seed {}, budget {} rollouts",
+        state.env,
+        state.inputs,
+        state.outputs,
+        state.weights.len(),
+        state.hyper.directions,
+        state.hyper.top,
+        state.hyper.step_size,
+        state.hyper.noise,
+        state.hyper.seed,
+        state.hyper.max_rollouts
+    ));
+    let bar = indicatif::ProgressBar::new(state.hyper.max_rollouts as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} rollouts {msg}")
+            .map_err(|e| e.to_string())?
+            .progress_chars("=> "),
+    );
+    bar.set_position(state.rollouts as u64);
+    let tty = std::io::stderr().is_terminal();
+    let start = Instant::now();
+    let wall0 = state.curve.last().map_or(0.0, |r| r.wall_seconds);
+    let mut done_here = 0;
+    while !state.finished() && a.stop_after.is_none_or(|n| done_here < n) {
+        let row = state.iterate(backend.as_mut(), wall0 + start.elapsed().as_secs_f64())?;
+        save(&a.out, &state)?;
+        done_here += 1;
+        let best = state.curve.iter().map(|r| r.eval.ret).fold(f64::NEG_INFINITY, f64::max);
+        let msg =
+            format!("iter {} mean {:.2} {} best eval {best:.2}", row.iteration, row.mean_return, fmt_eval(&row.eval));
+        bar.set_position(state.rollouts as u64);
+        if tty {
+            bar.set_message(msg);
+        } else {
+            say(&format!("{} rollouts: {msg}", state.rollouts));
+        }
+    }
+    bar.finish_and_clear();
+    let last = state.curve.last();
+    say(&format!(
+        "done: {} iterations, {} rollouts in {:.1} s this run; {}; wrote {}",
+        state.iteration,
+        state.rollouts,
+        start.elapsed().as_secs_f64(),
+        last.map_or("no evaluation".into(), |r| fmt_eval(&r.eval)),
+        a.out.join("policy.json").display()
+    ));
+    Ok(())
+}
+
+fn eval(a: EvalArgs) -> Result<(), String> {
+    let p = PolicyFile::load(&a.policy)?;
+    let mut overrides = overrides_of(&p.config);
+    if let Some(on) = a.pushes {
+        overrides.insert("pushes".into(), Value::Flag(on));
+    }
+    let targets: Vec<String> = a.target.into_iter().collect();
+    let mut b = backend(&targets, &p.env, &overrides)?;
+    let inputs = b.spec().observation.dim();
+    if p.weights.len() != b.spec().action.dim() || p.weights.iter().any(|r| r.len() != inputs) {
+        return Err(format!("{}: weights are not {} x {inputs}", a.policy.display(), b.spec().action.dim()));
+    }
+    let job = pmtg_ars::backend::Job { weights: p.weights.concat(), seed: a.seed, record: true };
+    let r = b.run(&[job], &p.obs_mean, &p.obs_std, p.output)?.remove(0);
+    let e = Eval::of(&r, &b.spec().info_keys);
+    std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
+    let mut trace = format!("step,{}\n", b.spec().info_keys.join(","));
+    for (k, row) in r.infos.iter().flatten().enumerate() {
+        trace += &format!("{},{}\n", k + 1, row.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","));
+    }
+    write_atomic(&a.out.join("trace.csv"), trace.as_bytes())?;
+    let summary = serde_json::to_string_pretty(&e).map_err(|e| e.to_string())?;
+    write_atomic(&a.out.join("summary.json"), summary.as_bytes())?;
+    say(&format!("{}; wrote {} and trace.csv", fmt_eval(&e), a.out.join("summary.json").display()));
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    let result = match Cli::parse().cmd {
+        Cmd::Train(a) => train(a),
+        Cmd::Eval(a) => eval(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            say(&format!("error: {e}"));
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,259 @@
+//! Augmented Random Search, version V2-t (Mania, Guy and Recht, 2018): a
+//! linear policy without bias, running observation normalisation, `N`
+//! directions per iteration each tried at `+nu delta` and `-nu delta`, the
+//! top `b` directions by `max(r+, r-)`, and a step scaled by the std of the
+//! `2b` returns used:
+//!
+//! ```text
+//! W <- W + alpha / (b sigma_R) sum_{k in top b} (r+_k - r-_k) delta_k
+//! ```
+//!
+//! Every random number of iteration `i` comes from `(seed, i)`, and both
+//! rollouts of a direction share one episode seed, so a run is a pure
+//! function of its seed: in-process, remote and resumed runs agree.
+
+use pmtg_core::rng::Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::backend::{Backend, Job, RolloutResult};
+use crate::normalizer::RunningStats;
+use crate::policy::Output;
+
+/// Hyper-parameters (command line or a TOML file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Hyper {
+    /// Directions per iteration (`N`); the paper's fastest setting is 8.
+    pub directions: usize,
+    /// Directions used in the update (`b`).
+    pub top: usize,
+    /// Step size `alpha`.
+    pub step_size: f64,
+    /// Exploration noise std `nu`.
+    pub noise: f64,
+    /// Run seed.
+    pub seed: u64,
+    /// Stop after this many training rollouts.
+    pub max_rollouts: usize,
+    /// Seed of the evaluation episode run after every iteration.
+    pub eval_seed: u64,
+    /// Output mapping of the policy.
+    pub output: Output,
+}
+
+impl Default for Hyper {
+    fn default() -> Self {
+        Self {
+            directions: 8,
+            top: 4,
+            step_size: 0.02,
+            noise: 0.03,
+            seed: 0,
+            max_rollouts: 1000,
+            eval_seed: 1_000_003,
+            output: Output::Clip,
+        }
+    }
+}
+
+impl Hyper {
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.directions == 0 {
+            return Err("directions: must be at least 1".into());
+        }
+        if self.top == 0 || self.top > self.directions {
+            return Err(format!("top: {} must be in [1, directions = {}]", self.top, self.directions));
+        }
+        if !(self.step_size > 0.0 && self.step_size.is_finite()) {
+            return Err(format!("step_size: {} must be a positive number", self.step_size));
+        }
+        if !(self.noise > 0.0 && self.noise.is_finite()) {
+            return Err(format!("noise: {} must be a positive number", self.noise));
+        }
+        Ok(())
+    }
+}
+
+/// One evaluation: return, and for speed-tracking envs the speed error.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Eval {
+    /// Undiscounted return.
+    pub ret: f64,
+    /// Control steps.
+    pub steps: usize,
+    /// Ended by a fall.
+    pub fell: bool,
+    /// Mean |forward_speed - target_speed| over the episode (m/s), where the env reports both.
+    pub mean_abs_speed_error: Option<f64>,
+}
+
+impl Eval {
+    /// From a recorded rollout and the env's info keys.
+    pub fn of(r: &RolloutResult, info_keys: &[String]) -> Self {
+        let ix = |k: &str| info_keys.iter().position(|x| x == k);
+        let mean_abs_speed_error = match (ix("forward_speed"), ix("target_speed"), &r.infos) {
+            (Some(v), Some(t), Some(rows)) if !rows.is_empty() => {
+                Some(rows.iter().map(|row| f64::from((row[v] - row[t]).abs())).sum::<f64>() / rows.len() as f64)
+            }
+            _ => None,
+        };
+        Self { ret: r.ret, steps: r.steps, fell: r.terminated, mean_abs_speed_error }
+    }
+}
+
+/// One row of the learning curve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CurveRow {
+    /// Iterations done.
+    pub iteration: usize,
+    /// Training rollouts done.
+    pub rollouts: usize,
+    /// Wall seconds of training so far.
+    pub wall_seconds: f64,
+    /// Mean return of this iteration's `2N` rollouts.
+    pub mean_return: f64,
+    /// Best return among them.
+    pub max_return: f64,
+    /// The evaluation after this iteration.
+    pub eval: Eval,
+}
+
+/// Everything a run needs to continue: saved after every iteration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainState {
+    /// Hyper-parameters.
+    pub hyper: Hyper,
+    /// Env id.
+    pub env: String,
+    /// Resolved env config.
+    pub config: pmtg_core::Config,
+    /// Policy inputs / outputs.
+    pub inputs: usize,
+    /// Policy outputs.
+    pub outputs: usize,
+    /// Iterations done.
+    pub iteration: usize,
+    /// Training rollouts done.
+    pub rollouts: usize,
+    /// `outputs x inputs`.
+    pub weights: Vec<f64>,
+    /// Observation statistics.
+    pub stats: RunningStats,
+    /// The learning curve so far.
+    pub curve: Vec<CurveRow>,
+}
+
+fn mix(a: u64, b: u64) -> u64 {
+    // SplitMix-style mixing of two words into one seed.
+    let mut z = a ^ b.wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(17);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+impl TrainState {
+    /// A fresh run: zero weights, empty statistics.
+    pub fn new(hyper: Hyper, env: &str, backend: &dyn Backend) -> Self {
+        let (inputs, outputs) = (backend.spec().observation.dim(), backend.spec().action.dim());
+        Self {
+            hyper,
+            env: env.to_owned(),
+            config: backend.config().clone(),
+            inputs,
+            outputs,
+            iteration: 0,
+            rollouts: 0,
+            weights: vec![0.0; inputs * outputs],
+            stats: RunningStats::new(inputs),
+            curve: Vec::new(),
+        }
+    }
+
+    /// Whether the rollout budget is spent.
+    pub fn finished(&self) -> bool {
+        self.rollouts + 2 * self.hyper.directions > self.hyper.max_rollouts
+    }
+
+    /// Runs the evaluation episode of the current policy.
+    pub fn evaluate(&self, backend: &mut dyn Backend, seed: u64) -> Result<Eval, String> {
+        let job = Job { weights: self.weights.clone(), seed, record: true };
+        let r = backend.run(&[job], &self.stats.mean, &self.stats.std(), self.hyper.output)?;
+        Ok(Eval::of(&r[0], &backend.spec().info_keys))
+    }
+
+    /// One ARS iteration plus its evaluation; returns the new curve row.
+    pub fn iterate(&mut self, backend: &mut dyn Backend, wall_seconds: f64) -> Result<CurveRow, String> {
+        let h = self.hyper.clone();
+        let p = self.weights.len();
+        let mut rng = Rng::new(mix(h.seed, self.iteration as u64));
+        let deltas: Vec<Vec<f64>> = (0..h.directions).map(|_| (0..p).map(|_| rng.normal()).collect()).collect();
+        let episode_seeds: Vec<u64> = (0..h.directions).map(|_| rng.next_u64()).collect();
+        let mut jobs = Vec::with_capacity(2 * h.directions);
+        for (delta, &seed) in deltas.iter().zip(&episode_seeds) {
+            for sign in [1.0, -1.0] {
+                let weights = self.weights.iter().zip(delta).map(|(w, d)| w + sign * h.noise * d).collect();
+                jobs.push(Job { weights, seed, record: false });
+            }
+        }
+        let (mean, std) = (self.stats.mean.clone(), self.stats.std());
+        let results = backend.run(&jobs, &mean, &std, h.output)?;
+        for r in &results {
+            self.stats.merge(&r.stats);
+        }
+        let pairs: Vec<(f64, f64)> = results.chunks(2).map(|c| (c[0].ret, c[1].ret)).collect();
+        let mut order: Vec<usize> = (0..h.directions).collect();
+        order.sort_by(|&a, &b| {
+            let (ma, mb) = (pairs[a].0.max(pairs[a].1), pairs[b].0.max(pairs[b].1));
+            mb.total_cmp(&ma).then(a.cmp(&b))
+        });
+        let top = &order[..h.top];
+        let used: Vec<f64> = top.iter().flat_map(|&k| [pairs[k].0, pairs[k].1]).collect();
+        let mu = used.iter().sum::<f64>() / used.len() as f64;
+        let sigma = (used.iter().map(|r| (r - mu).powi(2)).sum::<f64>() / used.len() as f64).sqrt();
+        let sigma = if sigma < 1e-8 { 1.0 } else { sigma };
+        let scale = h.step_size / (h.top as f64 * sigma);
+        for &k in top {
+            let diff = pairs[k].0 - pairs[k].1;
+            for (w, d) in self.weights.iter_mut().zip(&deltas[k]) {
+                *w += scale * diff * d;
+            }
+        }
+        self.iteration += 1;
+        self.rollouts += jobs.len();
+        let returns: Vec<f64> = results.iter().map(|r| r.ret).collect();
+        let eval = self.evaluate(backend, h.eval_seed)?;
+        let row = CurveRow {
+            iteration: self.iteration,
+            rollouts: self.rollouts,
+            wall_seconds,
+            mean_return: returns.iter().sum::<f64>() / returns.len() as f64,
+            max_return: returns.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            eval,
+        };
+        self.curve.push(row.clone());
+        Ok(row)
+    }
+
+    /// The learning curve as CSV.
+    pub fn curve_csv(&self) -> String {
+        let mut s = String::from(
+            "iteration,rollouts,wall_seconds,mean_return,max_return,eval_return,eval_steps,eval_fell,eval_speed_error\n",
+        );
+        for r in &self.curve {
+            let err = r.eval.mean_abs_speed_error.map(|e| format!("{e:.6}")).unwrap_or_default();
+            s += &format!(
+                "{},{},{:.3},{:.6},{:.6},{:.6},{},{},{err}\n",
+                r.iteration,
+                r.rollouts,
+                r.wall_seconds,
+                r.mean_return,
+                r.max_return,
+                r.eval.ret,
+                r.eval.steps,
+                u8::from(r.eval.fell)
+            );
+        }
+        s
+    }
+}

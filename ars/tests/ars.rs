@@ -1,0 +1,132 @@
+//! ARS: convergence on a problem with a known optimum, improvement on the
+//! figure-eight, resume == uninterrupted, remote == in-process.
+
+use pmtg_ars::backend::{Backend, InProcess, Job, Remote, RolloutResult};
+use pmtg_ars::normalizer::RunningStats;
+use pmtg_ars::policy::Output;
+use pmtg_ars::trainer::{Hyper, TrainState};
+use pmtg_core::{Config, EnvSpec, Overrides, TensorSpec, Value};
+
+/// A "rollout" whose return is `-|W - W*|^2`: the optimum is known exactly.
+struct Quadratic {
+    spec: EnvSpec,
+    config: Config,
+    target: Vec<f64>,
+}
+
+impl Quadratic {
+    fn new() -> Self {
+        let t = TensorSpec::from_elements("x", &[("a", -1.0, 1.0), ("b", -1.0, 1.0), ("c", -1.0, 1.0)]);
+        let a = TensorSpec::from_elements("u", &[("u0", -1.0, 1.0), ("u1", -1.0, 1.0)]);
+        let schema = pmtg_core::ConfigSchema { env: "quadratic", keys: vec![] };
+        Self {
+            spec: EnvSpec { observation: t, action: a, info_keys: vec![], max_episode_steps: 1, control_dt: 1.0 },
+            config: schema.resolve(&Overrides::new()).unwrap(),
+            target: vec![0.5, -1.0, 0.25, 2.0, 0.0, -0.75],
+        }
+    }
+}
+
+impl Backend for Quadratic {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+    fn config(&self) -> &Config {
+        &self.config
+    }
+    fn run(&mut self, jobs: &[Job], _: &[f64], _: &[f64], _: Output) -> Result<Vec<RolloutResult>, String> {
+        Ok(jobs
+            .iter()
+            .map(|j| RolloutResult {
+                ret: -j.weights.iter().zip(&self.target).map(|(w, t)| (w - t).powi(2)).sum::<f64>(),
+                steps: 1,
+                terminated: false,
+                stats: RunningStats::new(3),
+                infos: Some(vec![]),
+            })
+            .collect())
+    }
+}
+
+#[test]
+fn ars_converges_to_the_known_optimum() {
+    let mut b = Quadratic::new();
+    let hyper =
+        Hyper { directions: 8, top: 4, step_size: 0.05, noise: 0.05, max_rollouts: 16 * 400, ..Hyper::default() };
+    let mut s = TrainState::new(hyper, "quadratic", &b);
+    let start = s.weights.iter().zip(&b.target).map(|(w, t)| (w - t).powi(2)).sum::<f64>().sqrt();
+    while !s.finished() {
+        s.iterate(&mut b, 0.0).unwrap();
+    }
+    let end = s.weights.iter().zip(&b.target).map(|(w, t)| (w - t).powi(2)).sum::<f64>().sqrt();
+    assert!(end < 0.05 * start, "distance to the optimum {start:.3} -> {end:.4}");
+}
+
+fn fe(overrides: &[(&str, Value)]) -> Overrides {
+    overrides.iter().map(|(k, v)| ((*k).to_owned(), v.clone())).collect()
+}
+
+#[test]
+fn ars_improves_the_figure_eight_in_seconds() {
+    let mut b = InProcess::new("figure-eight", &fe(&[])).unwrap();
+    let mut s = TrainState::new(Hyper { max_rollouts: 480, ..Hyper::default() }, "figure-eight", &b);
+    let before = s.evaluate(&mut b, s.hyper.eval_seed).unwrap().ret;
+    while !s.finished() {
+        s.iterate(&mut b, 0.0).unwrap();
+    }
+    let after = s.curve.last().unwrap().eval.ret;
+    // A policy that does nothing sits at the origin: about -200 over 500 steps.
+    assert!(after > before + 0.5 * before.abs(), "eval return {before:.1} -> {after:.1}");
+}
+
+#[test]
+fn a_resumed_run_equals_an_uninterrupted_one() {
+    let hyper = Hyper { max_rollouts: 16 * 6, seed: 3, ..Hyper::default() };
+    let mut b = InProcess::new("figure-eight", &fe(&[])).unwrap();
+    let mut whole = TrainState::new(hyper.clone(), "figure-eight", &b);
+    while !whole.finished() {
+        whole.iterate(&mut b, 0.0).unwrap();
+    }
+    let mut part = TrainState::new(hyper, "figure-eight", &b);
+    for _ in 0..2 {
+        part.iterate(&mut b, 0.0).unwrap();
+    }
+    // "Kill": keep only the serialized state, then continue from it.
+    let saved = serde_json::to_string(&part).unwrap();
+    drop(part);
+    let mut resumed: TrainState = serde_json::from_str(&saved).unwrap();
+    let mut b2 = InProcess::new("figure-eight", &fe(&[])).unwrap();
+    while !resumed.finished() {
+        resumed.iterate(&mut b2, 0.0).unwrap();
+    }
+    assert_eq!(resumed, whole);
+}
+
+#[test]
+fn remote_and_in_process_give_identical_curves() {
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+    let listener = rt.block_on(tokio::net::TcpListener::bind("127.0.0.1:0")).unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+    rt.spawn(pmtg_server::run(
+        listener,
+        async {
+            let _ = rx.await;
+        },
+        pmtg_server::ServerConfig::default(),
+    ));
+    let hyper = Hyper { max_rollouts: 16 * 4, seed: 9, ..Hyper::default() };
+    let o = fe(&[("episode_steps", Value::Integer(120))]);
+    let curve = |b: &mut dyn Backend| {
+        let mut s = TrainState::new(hyper.clone(), "figure-eight", b);
+        while !s.finished() {
+            s.iterate(b, 0.0).unwrap();
+        }
+        s
+    };
+    let local = curve(&mut InProcess::new("figure-eight", &o).unwrap());
+    // Two targets: the rollouts are split over two sessions.
+    let remote = curve(&mut Remote::new(&[addr.clone(), addr], "figure-eight", &o).unwrap());
+    assert_eq!(local, remote);
+    let _ = tx.send(());
+}
