@@ -179,3 +179,16 @@ fn noise_latency_and_pushes_are_deterministic_per_seed() {
     assert_eq!(trace(5), trace(5));
     assert_ne!(trace(5), trace(6));
 }
+
+#[test]
+fn body_poses_in_info_describe_the_robot() {
+    let mut r = Run::new(&[no_pushes(), ("info_body_poses", Value::Flag(true))], 0);
+    let _ = r.run(&walk_action(), 0.5, |_| {});
+    assert_eq!(r.get("pose_chassis_pz"), r.get("body_height"));
+    for body in robot::body_names() {
+        let q: f32 = ["qx", "qy", "qz", "qw"].iter().map(|c| r.get(&format!("pose_{body}_{c}")).powi(2)).sum();
+        assert!((q - 1.0).abs() < 1e-4, "{body}: |q|^2 = {q}");
+    }
+    // Lower links hang below their upper links' hips.
+    assert!(r.get("pose_lower_front_left_L_pz") < r.get("pose_upper_front_left_L_pz") + 0.12);
+}
