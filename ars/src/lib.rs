@@ -7,5 +7,6 @@
 
 pub mod backend;
 pub mod normalizer;
+pub mod plot;
 pub mod policy;
 pub mod trainer;

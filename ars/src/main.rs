@@ -26,6 +26,24 @@ enum Cmd {
     Train(TrainArgs),
     /// Run a saved policy for one episode and write its summary and trace.
     Eval(EvalArgs),
+    /// Draw learning curves (median and min-max band per series) as PNG.
+    Plot(PlotArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct PlotArgs {
+    /// NAME=RUN[,RUN...]: a series of run folders (or curve.csv files); repeatable.
+    #[arg(long = "series", required = true, value_parser = pmtg_ars::plot::parse_series)]
+    series: Vec<pmtg_ars::plot::Series>,
+    /// The curve.csv column to draw against rollouts.
+    #[arg(long, default_value = "eval_return")]
+    column: String,
+    /// Chart title.
+    #[arg(long, default_value = "ARS learning curves")]
+    title: String,
+    /// Output PNG.
+    #[arg(long, default_value = "curves.png")]
+    out: PathBuf,
 }
 
 #[derive(Debug, clap::Args)]
@@ -286,6 +304,8 @@ fn main() -> std::process::ExitCode {
     let result = match Cli::parse().cmd {
         Cmd::Train(a) => train(a),
         Cmd::Eval(a) => eval(a),
+        Cmd::Plot(a) => pmtg_ars::plot::plot(&a.series, &a.column, &a.title, &a.out)
+            .map(|()| say(&format!("wrote {}", a.out.display()))),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
