@@ -294,9 +294,43 @@ fn eval(a: EvalArgs) -> Result<(), String> {
         trace += &format!("{},{}\n", k + 1, row.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","));
     }
     write_atomic(&a.out.join("trace.csv"), trace.as_bytes())?;
+    let keys = &b.spec().info_keys;
+    let rows = r.infos.as_deref().unwrap_or(&[]);
+    let col = |k: &str| {
+        keys.iter().position(|x| x == k).map(|i| rows.iter().map(|row| f64::from(row[i])).collect::<Vec<f64>>())
+    };
+    let dt = b.spec().control_dt;
+    let t: Vec<f64> = (1..=rows.len()).map(|k| k as f64 * dt).collect();
+    let mut figures = Vec::new();
+    let mut figure = |name: &str, title: &str, y: &str, wanted: &[(&str, &str)]| -> Result<(), String> {
+        let series: Vec<(&str, Vec<f64>)> =
+            wanted.iter().filter_map(|(k, label)| col(k).map(|v| (*label, v))).collect();
+        if series.len() == wanted.len() && !t.is_empty() {
+            pmtg_ars::plot::lines(&a.out.join(name), title, "time (s)", y, &t, &series)?;
+            figures.push(name.to_owned());
+        }
+        Ok(())
+    };
+    figure(
+        "speed.png",
+        "Speed profile",
+        "forward speed (m/s)",
+        &[("target_speed", "desired"), ("forward_speed", "actual")],
+    )?;
+    figure(
+        "tg_params.png",
+        "TG parameters chosen by the policy",
+        "value",
+        &[
+            ("tg_frequency", "frequency (Hz)"),
+            ("tg_amplitude", "amplitude (rad)"),
+            ("tg_height", "walking height (rad)"),
+        ],
+    )?;
+    figure("swing.png", "Swing angle of the front-left leg", "swing (rad)", &[("swing_0", "swing_0")])?;
     let summary = serde_json::to_string_pretty(&e).map_err(|e| e.to_string())?;
     write_atomic(&a.out.join("summary.json"), summary.as_bytes())?;
-    say(&format!("{}; wrote {} and trace.csv", fmt_eval(&e), a.out.join("summary.json").display()));
+    say(&format!("{}; wrote {}, trace.csv {}", fmt_eval(&e), a.out.join("summary.json").display(), figures.join(" ")));
     Ok(())
 }
 

@@ -147,6 +147,56 @@ pub fn plot(series: &[Series], column: &str, title: &str, out: &Path) -> Result<
     root.present().map_err(|x| e(&x))
 }
 
+/// Draws named lines over a shared x axis into `out` (PNG).
+pub fn lines(
+    out: &Path,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    x: &[f64],
+    ys: &[(&str, Vec<f64>)],
+) -> Result<(), String> {
+    register_font();
+    let x1 = x.iter().copied().fold(f64::NEG_INFINITY, f64::max).max(1e-6);
+    let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in ys.iter().flat_map(|(_, v)| v) {
+        y0 = y0.min(*v);
+        y1 = y1.max(*v);
+    }
+    if !y0.is_finite() {
+        return Err(format!("{}: no data", out.display()));
+    }
+    let pad = ((y1 - y0) * 0.08).max(1e-3);
+    let e = |err: &dyn std::fmt::Display| format!("{}: {err}", out.display());
+    let root = BitMapBackend::new(out, (900, 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(14)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0.0..x1, (y0 - pad)..(y1 + pad))
+        .map_err(|x| e(&x))?;
+    chart.configure_mesh().x_desc(x_desc).y_desc(y_desc).label_style(("sans-serif", 14)).draw().map_err(|x| e(&x))?;
+    for (i, (name, v)) in ys.iter().enumerate() {
+        let c = COLORS[i % COLORS.len()];
+        chart
+            .draw_series(LineSeries::new(x.iter().copied().zip(v.iter().copied()), c.stroke_width(2)))
+            .map_err(|x| e(&x))?
+            .label(*name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|x| e(&x))?;
+    root.present().map_err(|x| e(&x))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
