@@ -1,0 +1,53 @@
+//! The `pmtg-ars` binary: a run stopped after k iterations and resumed ends
+//! where an uninterrupted run ends, `eval` reproduces the trainer's
+//! evaluation, and an existing run is not overwritten.
+
+use std::path::Path;
+use std::process::Command;
+
+fn ars(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_pmtg-ars")).args(args).output().expect("run pmtg-ars")
+}
+
+fn without_wall(state: &Path) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(state).unwrap()).unwrap();
+    for row in v["curve"].as_array_mut().unwrap() {
+        row.as_object_mut().unwrap().remove("wall_seconds");
+    }
+    v
+}
+
+#[test]
+fn stop_resume_eval_and_refuse_overwrite() {
+    let tmp = std::env::temp_dir().join(format!("pmtg-ars-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let (a, b, e) = (tmp.join("a"), tmp.join("b"), tmp.join("eval"));
+    let common =
+        ["train", "--env", "figure-eight", "--max-rollouts", "80", "--seed", "4", "--config", "episode_steps=200"];
+    let out = ars(&[&common[..], &["--out", a.to_str().unwrap()]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = ars(&[&common[..], &["--out", b.to_str().unwrap(), "--stop-after", "2"]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let partial = without_wall(&b.join("state.json"));
+    assert_eq!(partial["iteration"], 2);
+    let out = ars(&["train", "--out", b.to_str().unwrap(), "--resume"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(without_wall(&a.join("state.json")), without_wall(&b.join("state.json")));
+    assert_eq!(std::fs::read(a.join("policy.json")).unwrap(), std::fs::read(b.join("policy.json")).unwrap());
+
+    // eval with the trainer's eval seed gives the curve's last evaluation.
+    let out = ars(&["eval", "--policy", a.join("policy.json").to_str().unwrap(), "--out", e.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(e.join("summary.json")).unwrap()).unwrap();
+    let state = without_wall(&a.join("state.json"));
+    let last = state["curve"].as_array().unwrap().last().unwrap();
+    assert_eq!(summary["ret"], last["eval"]["ret"]);
+    assert!(std::fs::read_to_string(e.join("trace.csv")).unwrap().lines().count() == 201);
+
+    // The same --out without --resume is refused and left alone.
+    let out = ars(&[&common[..], &["--out", a.to_str().unwrap()]].concat());
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a run"));
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
