@@ -5,6 +5,7 @@
 //! * [`policy`]: the linear policy and its language-neutral JSON file.
 //! * [`normalizer`]: running observation statistics.
 
+pub mod animate;
 pub mod backend;
 pub mod normalizer;
 pub mod plot;

@@ -110,6 +110,9 @@ struct EvalArgs {
     /// A pmtg-server to run on; none: in-process.
     #[arg(long)]
     target: Option<String>,
+    /// Minitaur animation: one GIF frame every this many control steps.
+    #[arg(long, default_value_t = 5)]
+    gif_every: usize,
 }
 
 fn parse_output(s: &str) -> Result<Output, String> {
@@ -279,6 +282,11 @@ fn eval(a: EvalArgs) -> Result<(), String> {
     if let Some(on) = a.pushes {
         overrides.insert("pushes".into(), Value::Flag(on));
     }
+    // Body poses for the animation (info only: the policy's specs do not change).
+    let animate = p.env == "minitaur";
+    if animate {
+        overrides.insert("info_body_poses".into(), Value::Flag(true));
+    }
     let targets: Vec<String> = a.target.into_iter().collect();
     let mut b = backend(&targets, &p.env, &overrides)?;
     let inputs = b.spec().observation.dim();
@@ -328,6 +336,10 @@ fn eval(a: EvalArgs) -> Result<(), String> {
         ],
     )?;
     figure("swing.png", "Swing angle of the front-left leg", "swing (rad)", &[("swing_0", "swing_0")])?;
+    if animate && !rows.is_empty() {
+        pmtg_ars::animate::animate(&a.out.join("episode.gif"), keys, rows, dt, a.gif_every)?;
+        figures.push("episode.gif".into());
+    }
     let summary = serde_json::to_string_pretty(&e).map_err(|e| e.to_string())?;
     write_atomic(&a.out.join("summary.json"), summary.as_bytes())?;
     say(&format!("{}; wrote {}, trace.csv {}", fmt_eval(&e), a.out.join("summary.json").display(), figures.join(" ")));

@@ -192,3 +192,18 @@ fn body_poses_in_info_describe_the_robot() {
     // Lower links hang below their upper links' hips.
     assert!(r.get("pose_lower_front_left_L_pz") < r.get("pose_upper_front_left_L_pz") + 0.12);
 }
+
+#[test]
+fn feet_in_info_rest_on_the_ground_when_standing() {
+    let cfg = [no_pushes(), ("info_body_poses", Value::Flag(true)), ("tg_extension_amplitude", Value::Number(0.0))];
+    let mut r = Run::new(&cfg, 0);
+    let _ = r.run(&[0.0; 11], 1.0, |_| {});
+    for l in 0..4 {
+        // The foot point is the centre of the capsule's end cap; rapier's soft
+        // contact lets it sink a few millimetres under the robot's weight.
+        let z = r.get(&format!("foot_{l}_z"));
+        eprintln!("foot {l}: z = {z:.4} m (capsule radius {})", robot::FOOT_RADIUS);
+        assert!(z > robot::FOOT_RADIUS - 0.005 && z < robot::FOOT_RADIUS + 0.001, "foot {l} at z = {z}");
+    }
+    assert_eq!(r.get("push_z"), 0.0);
+}

@@ -15,8 +15,9 @@
 //! held until `ramp_down_start`, linear to 0 at `ramp_down_end`, then 0 (the
 //! knots are fractions of the episode). Reward per control step:
 //! `v_max exp(-(v - v_T)^2 / (2 sigma^2))`, `sigma = sigma_ratio v_max`, with
-//! `v` the chassis' displacement along its heading over the step divided by
-//! the step. Random pushes (force on the chassis, vertical up to
+//! `v` the chassis' displacement along the world x axis (the initial heading,
+//! as the reference env's base displacement) over the step divided by the
+//! step: walking off at an angle or in a circle does not count as forward. Random pushes (force on the chassis, vertical up to
 //! `push_vertical_max`, horizontal up to `push_horizontal_max` in a random
 //! direction) start at seeded random times with seeded random durations.
 //! Terminated when the robot falls (the chassis' up axis has world z below
@@ -54,7 +55,7 @@ pub const REACTIVE_LIMIT: f32 = 0.8;
 /// Observation bound on the IMU rates (rad/s); readings are clamped to it.
 pub const RATE_LIMIT: f32 = 50.0;
 
-const INFO_KEYS: [&str; 20] = [
+const INFO_KEYS: [&str; 21] = [
     "forward_speed",
     "target_speed",
     "tg_frequency",
@@ -75,6 +76,7 @@ const INFO_KEYS: [&str; 20] = [
     "physics_error",
     "loop_gap_max",
     "distance",
+    "yaw",
 ];
 
 /// The minitaur env family.
@@ -371,6 +373,12 @@ impl Minitaur {
                     info_keys.push(format!("pose_{body}_{f}"));
                 }
             }
+            for l in 0..4 {
+                for f in ["x", "y", "z"] {
+                    info_keys.push(format!("foot_{l}_{f}"));
+                }
+            }
+            info_keys.extend(["push_x", "push_y", "push_z"].map(String::from));
         }
         let spec = EnvSpec { observation, action, info_keys, max_episode_steps: max_steps, control_dt };
         let obs_dim = spec.observation.dim();
@@ -497,15 +505,17 @@ impl Minitaur {
             f64::from(u8::from(r.error)),
             gaps.iter().copied().fold(0.0, f64::max),
             base[0],
+            self.robot.yaw(),
         ];
         for (slot, v) in info.iter_mut().zip(head) {
             *slot = if v.is_finite() { v as f32 } else { 0.0 };
         }
         if self.s.poses && !r.error {
-            for (k, pose) in self.robot.body_poses().iter().enumerate() {
-                for (j, v) in pose.iter().enumerate() {
-                    info[INFO_KEYS.len() + 7 * k + j] = *v as f32;
-                }
+            let poses = self.robot.body_poses();
+            let feet = self.robot.foot_positions();
+            let values = poses.iter().flatten().chain(feet.iter().flatten()).chain(r.push.iter());
+            for (slot, v) in info[INFO_KEYS.len()..].iter_mut().zip(values) {
+                *slot = *v as f32;
             }
         }
     }
@@ -562,7 +572,6 @@ impl Env for Minitaur {
         }
         let targets = Self::motor_targets(&u);
         let start = self.robot.base_position();
-        let heading = self.robot.heading();
         let mut push = [0.0; 3];
         for k in 0..self.s.substeps {
             let t = self.time + k as f64 * self.s.robot.physics_dt;
@@ -581,7 +590,7 @@ impl Env for Minitaur {
             return Transition { reward: 0.0, terminated: true, truncated: false };
         }
         let end = self.robot.base_position();
-        let speed = ((end[0] - start[0]) * heading[0] + (end[1] - start[1]) * heading[1]) / self.s.control_dt;
+        let speed = (end[0] - start[0]) / self.s.control_dt;
         let target = self.target_speed(self.time);
         let reward = self.reward(speed, target);
         let fell = self.robot.up_z() < FALL_UP_Z || end[2] < self.s.fall_height;
@@ -647,6 +656,6 @@ mod tests {
         let r = make(&[("controller", Value::Text("reactive".into()))]);
         assert_eq!((r.spec().observation.dim(), r.spec().action.dim()), (5, 8));
         let with_poses = make(&[("info_body_poses", Value::Flag(true))]);
-        assert_eq!(with_poses.spec().info_keys.len(), INFO_KEYS.len() + 17 * 7);
+        assert_eq!(with_poses.spec().info_keys.len(), INFO_KEYS.len() + 17 * 7 + 4 * 3 + 3);
     }
 }

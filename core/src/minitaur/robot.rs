@@ -348,12 +348,10 @@ impl Robot {
         [f64::from(p.x), f64::from(p.y), f64::from(p.z)]
     }
 
-    /// The chassis' forward direction projected on the ground, normalised
-    /// (`[1, 0]` when the chassis points straight up or down).
-    pub fn heading(&self) -> [f64; 2] {
+    /// Heading of the chassis about the world z axis (rad, 0 = facing +x).
+    pub fn yaw(&self) -> f64 {
         let x = *self.body(self.chassis).rotation() * Vector::X;
-        let n = x.x.hypot(x.y);
-        if n < 1e-6 { [1.0, 0.0] } else { [f64::from(x.x / n), f64::from(x.y / n)] }
+        f64::from(x.y.atan2(x.x))
     }
 
     /// World z of the chassis' up axis (1 upright, 0 on its side).
