@@ -368,3 +368,76 @@ async fn blocking_pool_batches_match_in_process() {
     }
     s.stop().await;
 }
+
+mod panicking {
+    use pmtg_core::config::{Config, ConfigSchema};
+    use pmtg_core::env::{Env, EnvKind, Transition};
+    use pmtg_core::rng::Rng;
+    use pmtg_core::{EnvError, EnvSpec, TensorSpec};
+
+    /// An env whose step panics when its action is positive.
+    #[derive(Debug)]
+    pub struct Boom(EnvSpec);
+    impl Env for Boom {
+        fn spec(&self) -> &EnvSpec {
+            &self.0
+        }
+        fn reset(&mut self, _: &mut Rng, obs: &mut [f32], _: &mut [f32]) {
+            obs[0] = 0.0;
+        }
+        fn step(&mut self, a: &[f32], _: &mut Rng, obs: &mut [f32], _: &mut [f32]) -> Transition {
+            assert!(a[0] <= 0.0, "boom: the test env panics on a positive action");
+            obs[0] = a[0];
+            Transition { reward: 0.0, terminated: false, truncated: false }
+        }
+    }
+    #[derive(Debug)]
+    pub struct BoomKind(pub ConfigSchema);
+    impl EnvKind for BoomKind {
+        fn id(&self) -> &'static str {
+            "boom"
+        }
+        fn description(&self) -> &'static str {
+            "panics on purpose"
+        }
+        fn schema(&self) -> &ConfigSchema {
+            &self.0
+        }
+        fn make(&self, _: &Config) -> Result<Box<dyn Env>, EnvError> {
+            let t = TensorSpec::from_elements("x", &[("v", -1.0, 1.0)]);
+            let spec = EnvSpec {
+                observation: t.clone(),
+                action: t,
+                info_keys: vec![],
+                max_episode_steps: 100,
+                control_dt: 1.0,
+            };
+            Ok(Box::new(Boom(spec)))
+        }
+    }
+}
+
+/// A panic inside one env step is INTERNAL for that session only: the
+/// session is closed, the server and every other session keep running.
+#[tokio::test]
+async fn a_panicking_step_is_internal_and_harms_no_one_else() {
+    use std::sync::Arc;
+    let mut kinds: Vec<Arc<dyn pmtg_core::EnvKind>> = pmtg_core::Catalog::standard().kinds().to_vec();
+    kinds.push(Arc::new(panicking::BoomKind(pmtg_core::ConfigSchema { env: "boom", keys: vec![] })));
+    let config = pmtg_server::ServerConfig { catalog: pmtg_core::Catalog::new(kinds), ..Default::default() };
+    let s = TestServer::start_with(config).await;
+    let c = s.client().await;
+    let o = Overrides::new();
+    let mut other = c.create("figure-eight", &o, 1, &SeedSpec::Base(0), AutoresetMode::NextStep).await.unwrap();
+    other.reset(&SeedSpec::Continue, None).await.unwrap();
+    let mut boom = c.create("boom", &o, 1, &SeedSpec::Base(0), AutoresetMode::NextStep).await.unwrap();
+    boom.reset(&SeedSpec::Continue, None).await.unwrap();
+    boom.step(&[-0.5]).await.unwrap();
+    assert_status(boom.step(&[0.5]).await, Code::Internal, &["panicked", "boom: the test env panics"]);
+    assert_status(boom.step(&[-0.5]).await, Code::NotFound, &["no open session"]);
+    other.step(&[0.0; 4]).await.unwrap();
+    let mut again = c.create("boom", &o, 1, &SeedSpec::Base(0), AutoresetMode::NextStep).await.unwrap();
+    again.reset(&SeedSpec::Continue, None).await.unwrap();
+    again.step(&[-1.0]).await.unwrap();
+    s.stop().await;
+}

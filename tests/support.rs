@@ -22,10 +22,14 @@ pub struct TestServer {
 impl TestServer {
     /// Starts a server with `limits` on 127.0.0.1:0 in the current runtime.
     pub async fn start(limits: Limits) -> Self {
+        Self::start_with(ServerConfig { limits, ..ServerConfig::default() }).await
+    }
+
+    /// Starts a server with a full config (e.g. a test catalog).
+    pub async fn start_with(config: ServerConfig) -> Self {
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind 127.0.0.1:0");
         let addr = listener.local_addr().expect("local addr");
         let (tx, rx) = oneshot::channel();
-        let config = ServerConfig { limits, ..ServerConfig::default() };
         let handle = tokio::spawn(async move {
             pmtg_server::run(
                 listener,
