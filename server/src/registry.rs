@@ -44,7 +44,6 @@ pub(crate) fn os_random_u64() -> u64 {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let mut h = RandomState::new().build_hasher();
     h.write_u64(COUNTER.fetch_add(1, Ordering::Relaxed));
-    h.write_u128(Instant::now().elapsed().as_nanos());
     h.finish()
 }
 

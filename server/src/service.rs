@@ -18,6 +18,9 @@ use pmtg_core::EnvError;
 #[derive(Debug, Clone)]
 pub(crate) struct EnvServiceImpl {
     registry: Arc<Registry>,
+    /// The ListEnvs answer: the catalog and its default specs never change,
+    /// so it is built once (that builds every env, physics worlds included).
+    envs: Result<proto::ListEnvsResponse, Status>,
 }
 
 fn seed_spec(seed: Option<u64>, seeds: Vec<u64>) -> Result<SeedSpec, EnvError> {
@@ -38,12 +41,12 @@ fn major(v: &str) -> &str {
 
 impl EnvServiceImpl {
     pub(crate) fn new(registry: Arc<Registry>) -> Self {
-        Self { registry }
+        let envs = Self::describe_all(&registry).map_err(|ApiError(status)| status);
+        Self { registry, envs }
     }
 
-    fn describe_all(&self) -> Result<proto::ListEnvsResponse, ApiError> {
-        let envs = self
-            .registry
+    fn describe_all(registry: &Registry) -> Result<proto::ListEnvsResponse, ApiError> {
+        let envs = registry
             .catalog()
             .kinds()
             .iter()
@@ -175,7 +178,7 @@ impl EnvService for EnvServiceImpl {
     }
 
     async fn list_envs(&self, _: Request<proto::ListEnvsRequest>) -> Result<Response<proto::ListEnvsResponse>, Status> {
-        Ok(Response::new(self.describe_all()?))
+        Ok(Response::new(self.envs.clone()?))
     }
 
     async fn describe_env(

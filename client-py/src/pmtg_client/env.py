@@ -17,6 +17,11 @@ def box(spec_low: np.ndarray, spec_high: np.ndarray) -> gym.spaces.Box:
     return gym.spaces.Box(low=spec_low.astype(np.float32), high=spec_high.astype(np.float32), dtype=np.float32)
 
 
+def info_dict(keys: tuple[str, ...], row: np.ndarray) -> dict[str, float]:
+    """One env copy's info row as a dict of named floats."""
+    return {k: float(v) for k, v in zip(keys, row)}
+
+
 class _Remote:
     """Owns (or borrows) a connection and one session."""
 
@@ -63,7 +68,7 @@ class PmtgEnv(_Remote, gym.Env):
         self._keys = self.pmtg_spec.info_keys
 
     def _info(self, row: np.ndarray) -> dict[str, float]:
-        return {k: float(v) for k, v in zip(self._keys, row)}
+        return info_dict(self._keys, row)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

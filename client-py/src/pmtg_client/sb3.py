@@ -15,7 +15,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from .connection import DEFAULT_TARGET, Connection
-from .env import _Remote, box
+from .env import _Remote, box, info_dict
 
 
 class PmtgSB3VecEnv(_Remote, VecEnv):
@@ -34,7 +34,7 @@ class PmtgSB3VecEnv(_Remote, VecEnv):
                          box(self.pmtg_spec.action.low, self.pmtg_spec.action.high))
 
     def _info_dicts(self, table: np.ndarray) -> list[dict[str, Any]]:
-        return [{k: float(v) for k, v in zip(self._keys, row)} for row in table]
+        return [info_dict(self._keys, row) for row in table]
 
     def reset(self) -> np.ndarray:
         seeds = self._seeds
@@ -60,10 +60,10 @@ class PmtgSB3VecEnv(_Remote, VecEnv):
         infos = self._info_dicts(r.infos)
         for i in np.flatnonzero(dones):
             assert r.final_observations is not None and r.final_infos is not None
-            infos[i] = {k: float(v) for k, v in zip(self._keys, r.final_infos[i])}
+            infos[i] = info_dict(self._keys, r.final_infos[i])
             infos[i]["terminal_observation"] = r.final_observations[i]
             infos[i]["TimeLimit.truncated"] = bool(r.truncated[i] and not r.terminated[i])
-            self.reset_infos[i] = {k: float(v) for k, v in zip(self._keys, r.infos[i])}
+            self.reset_infos[i] = info_dict(self._keys, r.infos[i])
         return r.observations, r.rewards, dones, infos
 
     def close(self) -> None:

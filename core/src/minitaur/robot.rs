@@ -367,20 +367,26 @@ impl Robot {
         [f64::from(roll), f64::from(pitch), f64::from(w.x), f64::from(w.y)]
     }
 
+    /// Every body: the chassis, then the upper bodies, then the lower links.
+    fn bodies(&self) -> impl Iterator<Item = &RigidBody> {
+        std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers).map(|h| self.body(h))
+    }
+
+    /// World position of motor `i`'s lower-link foot anchor.
+    fn foot_anchor_world(&self, i: usize) -> Vector {
+        self.body(self.lowers[i]).position().transform_point(self.foot_anchor[i])
+    }
+
     /// Per leg, the distance between the two lower links' foot points (m):
     /// how well the loop closure holds.
     pub fn foot_gaps(&self) -> [f64; 4] {
-        std::array::from_fn(|leg_id| {
-            let p = |i: usize| self.body(self.lowers[i]).position().transform_point(self.foot_anchor[i]);
-            f64::from(p(2 * leg_id).distance(p(2 * leg_id + 1)))
-        })
+        std::array::from_fn(|l| f64::from(self.foot_anchor_world(2 * l).distance(self.foot_anchor_world(2 * l + 1))))
     }
 
     /// World foot positions (m), the mid-point of each leg's two foot anchors.
     pub fn foot_positions(&self) -> [[f64; 3]; 4] {
-        std::array::from_fn(|leg_id| {
-            let p = |i: usize| self.body(self.lowers[i]).position().transform_point(self.foot_anchor[i]);
-            let m = (p(2 * leg_id) + p(2 * leg_id + 1)) / 2.0;
+        std::array::from_fn(|l| {
+            let m = (self.foot_anchor_world(2 * l) + self.foot_anchor_world(2 * l + 1)) / 2.0;
             [f64::from(m.x), f64::from(m.y), f64::from(m.z)]
         })
     }
@@ -389,11 +395,8 @@ impl Robot {
     /// every body, in [`body_names`] order (body origins: chassis centre,
     /// hip axes for upper bodies, knees for lower links).
     pub fn body_poses(&self) -> Vec<[f64; 7]> {
-        std::iter::once(self.chassis)
-            .chain(self.uppers)
-            .chain(self.lowers)
-            .map(|h| {
-                let b = self.body(h);
+        self.bodies()
+            .map(|b| {
                 let (p, q) = (b.translation(), *b.rotation());
                 [p.x, p.y, p.z, q.x, q.y, q.z, q.w].map(f64::from)
             })
@@ -402,27 +405,18 @@ impl Robot {
 
     /// Total linear momentum of the robot (kg m/s).
     pub fn momentum(&self) -> [f64; 3] {
-        let mut m = Vector::ZERO;
-        for h in std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers) {
-            let b = self.body(h);
-            m += b.linvel() * b.mass();
-        }
+        let m: Vector = self.bodies().map(|b| b.linvel() * b.mass()).sum();
         [f64::from(m.x), f64::from(m.y), f64::from(m.z)]
     }
 
     /// Total mass (kg), as rapier sees it (0 before the first step).
     pub fn mass(&self) -> f64 {
-        std::iter::once(self.chassis)
-            .chain(self.uppers)
-            .chain(self.lowers)
-            .map(|h| f64::from(self.body(h).mass()))
-            .sum()
+        self.bodies().map(|b| f64::from(b.mass())).sum()
     }
 
     /// Whether every body's state is finite.
     pub fn is_finite(&self) -> bool {
-        std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers).all(|h| {
-            let b = self.body(h);
+        self.bodies().all(|b| {
             b.translation().is_finite() && b.linvel().is_finite() && b.angvel().is_finite() && b.rotation().is_finite()
         })
     }
