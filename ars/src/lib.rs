@@ -10,4 +10,5 @@ pub mod backend;
 pub mod normalizer;
 pub mod plot;
 pub mod policy;
+pub mod tgopt;
 pub mod trainer;

@@ -130,3 +130,20 @@ fn remote_and_in_process_give_identical_curves() {
     assert_eq!(local, remote);
     let _ = tx.send(());
 }
+
+#[test]
+fn the_minitaur_tg_defaults_are_the_committed_optimize_tg_result() {
+    #[derive(serde::Deserialize)]
+    struct File {
+        env: std::collections::BTreeMap<String, pmtg_core::Value>,
+    }
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results/tg-walk/tg.toml");
+    let f: File = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    use pmtg_core::EnvKind as _;
+    let kind = pmtg_core::minitaur::env::MinitaurKind::new();
+    let defaults = kind.schema().resolve(&pmtg_core::Overrides::new()).unwrap();
+    assert_eq!(f.env.len(), 7);
+    for (k, v) in &f.env {
+        assert_eq!(&defaults.values()[k], v, "{k}: the env default differs from {path}");
+    }
+}

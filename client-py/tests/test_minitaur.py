@@ -11,21 +11,22 @@ INFO = {"forward_speed", "target_speed", "tg_frequency", "tg_amplitude", "tg_hei
 
 def walk(n: int = 1) -> np.ndarray:
     a = np.zeros((n, 11), np.float32)
-    a[:, 8], a[:, 9] = 2.0, 0.4  # TG-only walk: f 2 Hz, alpha 0.4
+    a[:, 8] = 0.5  # TG-only walk: the nominal gait, 0.5 Hz faster
     return a
 
 
 def test_pmtg_minitaur_specs_and_info(target):
-    env = pmtg_client.make("minitaur", target=target, seed=0, episode_seconds=0.3, pushes=False)
+    env = pmtg_client.make("minitaur", target=target, seed=0, episode_seconds=0.3, pushes=False,
+                           tg_nominal_frequency=1.5)
     assert env.observation_space.shape == (7,) and env.action_space.shape == (11,)
-    assert env.pmtg_spec.action.element_names[8:] == ("tg_frequency", "tg_amplitude", "tg_height")
+    assert env.pmtg_spec.action.element_names[8:] == ("tg_frequency_delta", "tg_amplitude_delta", "tg_height_delta")
     obs, info = env.reset()
     assert INFO <= set(info)
     assert 0.14 < info["body_height"] < 0.18
     for _ in range(30):
         obs, reward, term, trunc, info = env.step(walk()[0])
-        assert env.observation_space.contains(obs) and 0.0 <= reward <= 0.4 and not term
-    assert trunc and info["tg_frequency"] == 2.0
+        assert env.observation_space.contains(obs) and 0.0 <= reward <= 0.4 + 1e-6 and not term
+    assert trunc and info["tg_frequency"] == 2.0  # nominal + delta
     env.close()
 
 

@@ -177,7 +177,11 @@ pub fn warped_leg_time(phi_leg: f64, beta: f64) -> f64 {
 /// `phi_t = phi_{t-1} + 2 pi f dt mod 2 pi`, per-leg phases
 /// `phi_leg = phi + delta_phi_leg mod 2 pi` from the gait, and per leg
 /// `S = C_s + alpha cos t'`, `E = h + A_e sin t' + theta cos t'`.
-/// Parameters (set by the policy every step): `f` (Hz), `alpha` (rad), `h` (rad).
+/// Parameters: the policy sets `f` (Hz), `alpha` (rad), `h` (rad) every
+/// step as deltas from a nominal `(f0, alpha0, h0)` (the pre-optimised
+/// open-loop gait), so a policy that outputs zero runs the nominal gait; the
+/// sums are clamped to `f` in `[0, f_max]`, `alpha` in `[0, alpha_max]`, `h`
+/// in `h_range`.
 /// Output: `[S_0, E_0, S_1, E_1, S_2, E_2, S_3, E_3]` in leg order FL, BL, FR, BR.
 #[derive(Debug, Clone)]
 pub struct LegTg {
@@ -185,22 +189,58 @@ pub struct LegTg {
     gait: Gait,
     phase: f64,
     params: [TgParam; 3],
+    nominal: [f64; 3],
+    limits: [(f64, f64); 3],
+    applied: [f64; 3],
+}
+
+/// The nominal TG parameters and their ranges (see [`LegTg`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegTgParams {
+    /// Nominal `(f0, alpha0, h0)`.
+    pub nominal: [f64; 3],
+    /// Largest frequency (Hz).
+    pub f_max: f32,
+    /// Largest amplitude (rad).
+    pub alpha_max: f32,
+    /// Walking-height range (rad).
+    pub h_range: (f32, f32),
 }
 
 impl LegTg {
-    /// A TG with the given constants, gait and parameter bounds
-    /// (`[f_max, alpha_max, (h_min, h_max)]`; `f` and `alpha` start at 0).
-    pub fn new(constants: LegTgConstants, gait: Gait, f_max: f32, alpha_max: f32, h_range: (f32, f32)) -> Self {
+    /// A TG with the given constants, gait and nominal parameters. The
+    /// policy's deltas are bounded by half of each parameter's range.
+    pub fn new(constants: LegTgConstants, gait: Gait, p: LegTgParams) -> Self {
+        let half = [p.f_max / 2.0, p.alpha_max / 2.0, (p.h_range.1 - p.h_range.0) / 2.0];
+        let limits = [
+            (0.0, f64::from(p.f_max)),
+            (0.0, f64::from(p.alpha_max)),
+            (f64::from(p.h_range.0), f64::from(p.h_range.1)),
+        ];
+        let nominal: [f64; 3] = std::array::from_fn(|i| p.nominal[i].clamp(limits[i].0, limits[i].1));
         Self {
             constants,
             gait,
             phase: 0.0,
             params: [
-                TgParam { name: "tg_frequency", low: 0.0, high: f_max },
-                TgParam { name: "tg_amplitude", low: 0.0, high: alpha_max },
-                TgParam { name: "tg_height", low: h_range.0, high: h_range.1 },
+                TgParam { name: "tg_frequency_delta", low: -half[0], high: half[0] },
+                TgParam { name: "tg_amplitude_delta", low: -half[1], high: half[1] },
+                TgParam { name: "tg_height_delta", low: -half[2], high: half[2] },
             ],
+            nominal,
+            limits,
+            applied: nominal,
         }
+    }
+
+    /// The `(f, alpha, h)` used by the last step (nominal after a reset).
+    pub fn applied(&self) -> [f64; 3] {
+        self.applied
+    }
+
+    /// The nominal `(f0, alpha0, h0)`.
+    pub fn nominal(&self) -> [f64; 3] {
+        self.nominal
     }
 
     /// The constants.
@@ -230,9 +270,11 @@ impl TrajectoryGenerator for LegTg {
     }
     fn reset(&mut self) {
         self.phase = 0.0;
+        self.applied = self.nominal;
     }
     fn step(&mut self, params: &[f64], dt: f64, out: &mut [f64]) {
-        let (f, alpha, h) = (params[0], params[1], params[2]);
+        self.applied = std::array::from_fn(|i| (self.nominal[i] + params[i]).clamp(self.limits[i].0, self.limits[i].1));
+        let [f, alpha, h] = self.applied;
         self.phase = advance_phase(self.phase, f, dt);
         for leg in 0..4 {
             let phi_leg = (self.phase + TAU * self.gait.offsets[leg]).rem_euclid(TAU);
@@ -253,6 +295,7 @@ mod leg_tg_tests {
 
     const C: LegTgConstants =
         LegTgConstants { swing_center: 0.1, extension_amplitude: 0.3, extension_difference: 0.05, swing_fraction: 0.5 };
+    const P0: LegTgParams = LegTgParams { nominal: [0.0; 3], f_max: 3.0, alpha_max: 1.0, h_range: (-0.5, 1.0) };
 
     #[test]
     fn warped_time_matches_the_appendix_at_beta_one_half_and_is_continuous() {
@@ -279,7 +322,7 @@ mod leg_tg_tests {
 
     #[test]
     fn leg_tg_matches_hand_computed_points() {
-        let mut tg = LegTg::new(C, gait("walk").unwrap(), 3.0, 1.0, (-0.5, 1.0));
+        let mut tg = LegTg::new(C, gait("walk").unwrap(), P0);
         let mut out = [0.0; 8];
         // f = 1 Hz, dt = 0.125 s: phi = pi/4.
         tg.step(&[1.0, 0.4, 0.2], 0.125, &mut out);
@@ -297,7 +340,7 @@ mod leg_tg_tests {
 
     #[test]
     fn zero_frequency_and_amplitude_hold_the_stance() {
-        let mut tg = LegTg::new(C, gait("bound").unwrap(), 3.0, 1.0, (-0.5, 1.0));
+        let mut tg = LegTg::new(C, gait("bound").unwrap(), P0);
         let mut out = [0.0; 8];
         for _ in 0..10 {
             tg.step(&[0.0, 0.0, 0.2], 0.01, &mut out);
@@ -306,6 +349,27 @@ mod leg_tg_tests {
         assert_eq!(tg.phase(), 0.0);
         assert!((out[1] - (0.2 + 0.05)).abs() < 1e-12 && (out[3] - (0.2 - 0.05)).abs() < 1e-12, "{out:?}");
         assert!(out.iter().step_by(2).all(|s| (s - 0.1).abs() < 1e-12));
+    }
+
+    #[test]
+    fn the_policy_sets_deltas_from_the_nominal_clamped_to_the_ranges() {
+        let p = LegTgParams { nominal: [1.5, 0.3, 0.1], ..P0 };
+        let mut tg = LegTg::new(C, gait("walk").unwrap(), p);
+        assert_eq!(tg.applied(), [1.5, 0.3, 0.1]);
+        let names: Vec<_> = tg.params().iter().map(|p| (p.name, p.low, p.high)).collect();
+        assert_eq!(
+            names,
+            [("tg_frequency_delta", -1.5, 1.5), ("tg_amplitude_delta", -0.5, 0.5), ("tg_height_delta", -0.75, 0.75)]
+        );
+        let mut out = [0.0; 8];
+        tg.step(&[0.5, -0.1, 0.2], 0.01, &mut out);
+        let a = tg.applied();
+        assert!((a[0] - 2.0).abs() < 1e-12 && (a[1] - 0.2).abs() < 1e-12 && (a[2] - 0.3).abs() < 1e-12, "{a:?}");
+        assert!((tg.phase() - TAU * 2.0 * 0.01).abs() < 1e-12);
+        tg.step(&[-1.5, -0.5, -0.75], 0.01, &mut out);
+        assert_eq!(tg.applied(), [0.0, 0.0, -0.5], "sums are clamped to [0, f_max], [0, alpha_max], h_range");
+        tg.reset();
+        assert_eq!(tg.applied(), [1.5, 0.3, 0.1]);
     }
 
     #[test]

@@ -55,19 +55,23 @@ fn no_pushes() -> (&'static str, Value) {
     ("pushes", Value::Flag(false))
 }
 
-/// TG-only walk: zero residual, f = 2 Hz, alpha = 0.4 rad, h = 0.
+/// TG-only walk: zero residual and zero deltas, i.e. the nominal open-loop gait.
 fn walk_action() -> [f32; 11] {
-    let mut a = [0.0; 11];
-    a[8] = 2.0;
-    a[9] = 0.4;
-    a
+    [0.0; 11]
 }
 
 #[test]
 fn neutral_action_stands_ten_seconds_at_the_nominal_height() {
     // Zero residual, TG amplitude 0 (alpha and the TG's own extension terms).
-    let cfg =
-        [no_pushes(), ("tg_extension_amplitude", Value::Number(0.0)), ("tg_extension_difference", Value::Number(0.0))];
+    let cfg = [
+        no_pushes(),
+        ("tg_extension_amplitude", Value::Number(0.0)),
+        ("tg_extension_difference", Value::Number(0.0)),
+        ("tg_swing_center", Value::Number(0.0)),
+        ("tg_nominal_frequency", Value::Number(0.0)),
+        ("tg_nominal_amplitude", Value::Number(0.0)),
+        ("tg_nominal_height", Value::Number(0.0)),
+    ];
     let mut r = Run::new(&cfg, 0);
     let mut worst: f32 = 0.0;
     let steps = r.run(&[0.0; 11], 10.0, |r| worst = worst.max((r.get("body_height") - NOMINAL_HEIGHT).abs()));
@@ -91,8 +95,10 @@ fn tg_only_walk_does_not_fall_in_five_seconds_and_keeps_the_loops_closed() {
     let survived = outcome.unwrap_or_else(|k| k);
     assert!(survived >= 500, "the TG-only walk fell after {survived} steps");
     assert!(gap < 1e-3, "loop closure opened to {:.3} mm", gap * 1e3);
+    // The default TG is the open-loop optimum for 0.4 m/s (docs/results/tg-walk).
+    assert!(r.get("distance") > 5.0, "the nominal gait went {} m in 25 s", r.get("distance"));
     eprintln!(
-        "TG-only walk (f 2 Hz, alpha 0.4): {outcome:?} steps, forward {:.2} m in {:.1} s, max loop gap {:.3} mm",
+        "TG-only walk (the default nominal gait): {outcome:?} steps, forward {:.2} m in {:.1} s, max loop gap {:.3} mm",
         r.get("distance"),
         survived as f64 * 0.01,
         gap * 1e3
@@ -101,12 +107,17 @@ fn tg_only_walk_does_not_fall_in_five_seconds_and_keeps_the_loops_closed() {
 
 #[test]
 fn tg_only_bound_is_recorded() {
-    let mut r =
-        Run::new(&[no_pushes(), ("gait", Value::Text("bound".into())), ("tg_swing_fraction", Value::Number(0.5))], 0);
-    let mut a = walk_action();
-    a[8] = 1.5;
-    a[9] = 0.3;
-    let outcome = r.run(&a, 10.0, |_| {});
+    let mut r = Run::new(
+        &[
+            no_pushes(),
+            ("gait", Value::Text("bound".into())),
+            ("tg_swing_fraction", Value::Number(0.5)),
+            ("tg_nominal_frequency", Value::Number(1.5)),
+            ("tg_nominal_amplitude", Value::Number(0.3)),
+        ],
+        0,
+    );
+    let outcome = r.run(&walk_action(), 10.0, |_| {});
     // The paper's open-loop bound fails at once; here it is recorded, not required.
     eprintln!("TG-only bound (f 1.5 Hz, alpha 0.3, beta 0.5): {outcome:?}, forward {:.2} m", r.get("distance"));
     assert!(r.get("body_height").is_finite());

@@ -5,8 +5,75 @@ use std::time::Duration;
 use pmtg_core::{AutoresetMode, EnvSpec, Overrides, PROTOCOL_VERSION, ResetOutput, SeedSpec, StepOutput};
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
-use tonic::transport::{Channel, Endpoint};
+use tonic::service::interceptor::InterceptedService;
+use tonic::transport::{Certificate, Channel, ClientTlsConfig, Endpoint};
 use tonic::{Status, Streaming};
+
+use crate::security::AddToken;
+
+/// The generated client with the token interceptor.
+pub type RawClient = EnvServiceClient<InterceptedService<Channel, AddToken>>;
+
+/// How to connect: token, TLS, timeouts.
+#[derive(Debug, Clone)]
+pub struct ClientOptions {
+    /// Bearer token sent with every call.
+    pub token: Option<String>,
+    /// Use TLS, trusting this PEM CA certificate (or the server's self-signed one).
+    pub tls_ca_pem: Option<Vec<u8>>,
+    /// The name the server certificate must carry (default: the target's host).
+    pub tls_domain: Option<String>,
+    /// Connect timeout.
+    pub connect_timeout: Duration,
+    /// Largest response message accepted (bytes).
+    pub max_message_bytes: usize,
+}
+
+impl Default for ClientOptions {
+    fn default() -> Self {
+        Self {
+            token: None,
+            tls_ca_pem: None,
+            tls_domain: None,
+            connect_timeout: Duration::from_secs(5),
+            max_message_bytes: 64 * 1024 * 1024,
+        }
+    }
+}
+
+/// Connects a channel to `target` ("host:port" or a URI) under `opts`.
+pub async fn connect_channel(target: &str, opts: &ClientOptions) -> Result<Channel, String> {
+    let scheme = if opts.tls_ca_pem.is_some() { "https" } else { "http" };
+    let uri = if target.contains("://") { target.to_owned() } else { format!("{scheme}://{target}") };
+    let mut endpoint = Endpoint::from_shared(uri.clone())
+        .map_err(|e| format!("{target}: {e}"))?
+        .connect_timeout(opts.connect_timeout)
+        .tcp_nodelay(true);
+    if let Some(ca) = &opts.tls_ca_pem {
+        let mut tls = ClientTlsConfig::new().ca_certificate(Certificate::from_pem(ca));
+        if let Some(d) = &opts.tls_domain {
+            tls = tls.domain_name(d.clone());
+        }
+        endpoint = endpoint.tls_config(tls).map_err(|e| format!("{target}: TLS: {e}"))?;
+    }
+    endpoint.connect().await.map_err(|e| {
+        use std::error::Error as _;
+        let mut msg = format!("{target}: {e}");
+        let mut src = e.source();
+        while let Some(s) = src {
+            msg += &format!(": {s}");
+            src = s.source();
+        }
+        msg
+    })
+}
+
+/// The generated client on `channel` with the token of `opts`.
+pub fn raw_client(channel: Channel, opts: &ClientOptions) -> Result<RawClient, String> {
+    Ok(EnvServiceClient::with_interceptor(channel, AddToken::new(opts.token.as_deref())?)
+        .max_decoding_message_size(opts.max_message_bytes)
+        .max_encoding_message_size(opts.max_message_bytes))
+}
 
 use crate::conversions::{autoreset_to_proto, decode_f32, encode_f32, spec_from_proto, value_to_proto};
 use crate::proto::{self, env_service_client::EnvServiceClient};
@@ -65,20 +132,23 @@ pub fn reset_output(r: proto::ResetResponse) -> Result<ResetOutput, Status> {
 /// A connection to a pmtg server.
 #[derive(Debug, Clone)]
 pub struct Client {
-    inner: EnvServiceClient<Channel>,
+    inner: RawClient,
 }
 
 impl Client {
-    /// Connects to `target` ("127.0.0.1:50051" or "http://127.0.0.1:50051").
-    pub async fn connect(target: &str) -> Result<Self, tonic::transport::Error> {
-        let uri = if target.contains("://") { target.to_owned() } else { format!("http://{target}") };
-        let channel =
-            Endpoint::from_shared(uri)?.connect_timeout(Duration::from_secs(5)).tcp_nodelay(true).connect().await?;
-        Ok(Self { inner: EnvServiceClient::new(channel) })
+    /// Connects to `target` ("127.0.0.1:50051" or "http://127.0.0.1:50051"),
+    /// plaintext and without a token.
+    pub async fn connect(target: &str) -> Result<Self, String> {
+        Self::connect_with(target, &ClientOptions::default()).await
+    }
+
+    /// Connects under `opts` (token, TLS).
+    pub async fn connect_with(target: &str, opts: &ClientOptions) -> Result<Self, String> {
+        Ok(Self { inner: raw_client(connect_channel(target, opts).await?, opts)? })
     }
 
     /// The generated client, for calls this wrapper does not cover.
-    pub fn raw(&self) -> EnvServiceClient<Channel> {
+    pub fn raw(&self) -> RawClient {
         self.inner.clone()
     }
 
@@ -108,7 +178,7 @@ impl Client {
 /// A session driven by unary calls.
 #[derive(Debug)]
 pub struct RemoteSession {
-    inner: EnvServiceClient<Channel>,
+    inner: RawClient,
     id: String,
     spec: EnvSpec,
     num_envs: usize,

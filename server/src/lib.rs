@@ -7,6 +7,7 @@
 pub mod client;
 mod conversions;
 mod registry;
+pub mod security;
 mod service;
 
 use std::future::Future;
@@ -32,16 +33,37 @@ pub mod proto {
 /// Server settings.
 #[derive(Debug, Clone)]
 pub struct ServerConfig {
-    /// Session and batch limits, idle timeout.
+    /// Session and batch limits, idle timeout, message size, call deadline.
     pub limits: Limits,
     /// The environments to host.
     pub catalog: Catalog,
+    /// Bearer token every `pmtg.v1` and reflection call must carry; `None`:
+    /// no authentication. Health checks never need it.
+    pub auth_token: Option<String>,
+    /// Serve TLS with this certificate and key; `None`: plaintext HTTP/2.
+    pub tls: Option<security::TlsIdentity>,
 }
 
 impl Default for ServerConfig {
     fn default() -> Self {
-        Self { limits: Limits::default(), catalog: Catalog::standard() }
+        Self { limits: Limits::default(), catalog: Catalog::standard(), auth_token: None, tls: None }
     }
+}
+
+/// tonic reports a request over the decoding limit as OUT_OF_RANGE; gRPC's
+/// convention (and this API's contract) is RESOURCE_EXHAUSTED. Rewrites the
+/// status of those trailers-only responses and leaves every other one alone.
+fn oversized_is_resource_exhausted(mut resp: http::Response<tonic::body::Body>) -> http::Response<tonic::body::Body> {
+    let h = resp.headers_mut();
+    let out_of_range = h.get("grpc-status").is_some_and(|v| v.as_bytes() == b"11");
+    let too_large = h.get("grpc-message").is_some_and(|m| {
+        let m = m.as_bytes();
+        m.windows(9).any(|w| w == b"too large") || m.windows(11).any(|w| w == b"too%20large")
+    });
+    if out_of_range && too_large {
+        h.insert("grpc-status", http::HeaderValue::from_static("8"));
+    }
+    resp
 }
 
 /// Serves `pmtg.v1` (plus health and reflection) on `listener` until
@@ -52,6 +74,10 @@ pub async fn run(
     shutdown: impl Future<Output = ()> + Send + 'static,
     config: ServerConfig,
 ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    if let Some(t) = &config.auth_token {
+        security::validate_token(t)?;
+    }
+    let limits = config.limits.clone();
     let registry = Arc::new(Registry::new(config.catalog, config.limits));
     let reaper = registry.clone().spawn_reaper();
 
@@ -61,10 +87,23 @@ pub async fn run(
         .register_encoded_file_descriptor_set(proto::FILE_DESCRIPTOR_SET)
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
         .build_v1()?;
-    let env_service = proto::env_service_server::EnvServiceServer::new(service::EnvServiceImpl::new(registry.clone()));
+    let env_service = proto::env_service_server::EnvServiceServer::new(service::EnvServiceImpl::new(registry.clone()))
+        .max_decoding_message_size(limits.max_message_bytes)
+        .max_encoding_message_size(limits.max_message_bytes);
+    let auth = security::BearerAuth::new(config.auth_token.as_deref());
+    let (a1, a2) = (auth.clone(), auth);
+    let env_service = tonic::service::interceptor::InterceptedService::new(env_service, move |r| a1.check(r));
+    let reflection = tonic::service::interceptor::InterceptedService::new(reflection, move |r| a2.check(r));
 
     let addr = listener.local_addr()?;
-    tracing::info!(%addr, "pmtg-server listening");
+    tracing::info!(
+        %addr,
+        auth = config.auth_token.is_some(),
+        tls = config.tls.is_some(),
+        max_message_bytes = limits.max_message_bytes,
+        call_timeout = ?limits.call_timeout,
+        "pmtg-server listening"
+    );
     let reg = registry.clone();
     let shutdown = async move {
         shutdown.await;
@@ -80,7 +119,18 @@ pub async fn run(
             Ok(stream)
         })
     });
-    let result = tonic::transport::Server::builder()
+    let mut builder = tonic::transport::Server::builder();
+    if let Some(tls) = &config.tls {
+        let identity = tonic::transport::Identity::from_pem(&tls.cert_pem, &tls.key_pem);
+        builder = builder.tls_config(tonic::transport::ServerTlsConfig::new().identity(identity))?;
+    }
+    if let Some(t) = limits.call_timeout {
+        // A unary call (or a stream's opening) that runs longer gets DEADLINE_EXCEEDED;
+        // clients may ask for less with grpc-timeout.
+        builder = builder.timeout(t);
+    }
+    let result = builder
+        .layer(tower::util::MapResponseLayer::new(oversized_is_resource_exhausted))
         .http2_keepalive_interval(Some(Duration::from_secs(30)))
         .add_service(health_service)
         .add_service(reflection)

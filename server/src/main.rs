@@ -3,7 +3,10 @@
 use std::net::SocketAddr;
 use std::time::Duration;
 
+use std::path::PathBuf;
+
 use clap::Parser;
+use pmtg_server::security::{TlsIdentity, read_token_file, validate_token};
 use pmtg_server::{Limits, ServerConfig};
 
 /// Hosts the pmtg reinforcement-learning environments over gRPC (pmtg.v1).
@@ -26,6 +29,37 @@ struct Args {
     /// Seconds to let in-flight calls finish after SIGINT/SIGTERM.
     #[arg(long, default_value_t = 5.0)]
     shutdown_grace: f64,
+    /// Largest request or response message in bytes.
+    #[arg(long, default_value_t = Limits::default().max_message_bytes)]
+    max_message_bytes: usize,
+    /// Seconds a unary call may run on the server (0: no limit).
+    #[arg(long, default_value_t = Limits::default().call_timeout.map_or(0.0, |d| d.as_secs_f64()))]
+    call_timeout: f64,
+    /// Require `authorization: Bearer <token>` on every pmtg.v1 call, with the
+    /// token read from this file's first line (or set PMTG_AUTH_TOKEN; never
+    /// pass the token itself on the command line). Health checks stay open.
+    #[arg(long, value_name = "PATH")]
+    auth_token_file: Option<PathBuf>,
+    /// Serve TLS with this PEM certificate chain (needs --tls-key).
+    #[arg(long, value_name = "PATH", requires = "tls_key")]
+    tls_cert: Option<PathBuf>,
+    /// The PEM private key of --tls-cert.
+    #[arg(long, value_name = "PATH", requires = "tls_cert")]
+    tls_key: Option<PathBuf>,
+}
+
+/// The token from --auth-token-file or PMTG_AUTH_TOKEN.
+fn auth_token(args: &Args) -> Result<Option<String>, String> {
+    match (&args.auth_token_file, std::env::var("PMTG_AUTH_TOKEN")) {
+        (Some(_), Ok(_)) => Err("give the token by --auth-token-file or by PMTG_AUTH_TOKEN, not both".into()),
+        (Some(p), Err(_)) => read_token_file(p).map(Some),
+        (None, Ok(t)) => validate_token(&t).map(|()| Some(t)).map_err(|e| format!("PMTG_AUTH_TOKEN: {e}")),
+        (None, Err(_)) => Ok(None),
+    }
+}
+
+fn read(path: &std::path::Path, what: &str) -> Result<Vec<u8>, String> {
+    std::fs::read(path).map_err(|e| format!("{what} {}: {e}", path.display()))
 }
 
 async fn shutdown_signal() {
@@ -53,10 +87,29 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     if args.idle_timeout.is_nan() || args.idle_timeout <= 0.0 {
         return Err(format!("--idle-timeout: {} must be a positive number of seconds", args.idle_timeout).into());
     }
+    if args.call_timeout.is_nan() || args.call_timeout < 0.0 {
+        return Err(format!(
+            "--call-timeout: {} must be 0 (no limit) or a positive number of seconds",
+            args.call_timeout
+        )
+        .into());
+    }
+    if args.max_message_bytes < 1024 {
+        return Err(format!("--max-message-bytes: {} is below the minimum of 1024", args.max_message_bytes).into());
+    }
+    let token = auth_token(&args)?;
+    let tls = match (&args.tls_cert, &args.tls_key) {
+        (Some(c), Some(k)) => Some(TlsIdentity { cert_pem: read(c, "--tls-cert")?, key_pem: read(k, "--tls-key")? }),
+        _ => None,
+    };
     let listener = tokio::net::TcpListener::bind(args.listen).await?;
     let addr = listener.local_addr()?;
     if !addr.ip().is_loopback() {
-        tracing::warn!(%addr, "listening on a non-loopback address without authentication");
+        if token.is_none() {
+            tracing::warn!(%addr, "listening on a non-loopback address without authentication: anyone who can reach it can run sessions (see --auth-token-file)");
+        } else if tls.is_none() {
+            tracing::warn!(%addr, "authentication is on but TLS is off: the token crosses the network in plaintext (see --tls-cert)");
+        }
     }
     // The first stdout line is the bound address, for scripts using port 0.
     #[allow(clippy::print_stdout)]
@@ -68,7 +121,11 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             max_sessions: args.max_sessions,
             max_envs_per_session: args.max_envs_per_session,
             idle_timeout: Duration::from_secs_f64(args.idle_timeout),
+            max_message_bytes: args.max_message_bytes,
+            call_timeout: (args.call_timeout > 0.0).then(|| Duration::from_secs_f64(args.call_timeout)),
         },
+        auth_token: token,
+        tls,
         ..ServerConfig::default()
     };
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();

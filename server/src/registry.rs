@@ -8,10 +8,8 @@
 //! session is dropped (its state may be broken), and the caller gets INTERNAL.
 
 use std::collections::HashMap;
-use std::collections::hash_map::RandomState;
-use std::hash::{BuildHasher, Hasher};
 use std::panic::AssertUnwindSafe;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -31,20 +29,37 @@ pub struct Limits {
     pub max_envs_per_session: usize,
     /// A session with no calls for this long is closed.
     pub idle_timeout: Duration,
+    /// Largest request or response message (bytes); larger requests get RESOURCE_EXHAUSTED.
+    pub max_message_bytes: usize,
+    /// Longest a unary call may run on the server before DEADLINE_EXCEEDED (`None`: no limit).
+    pub call_timeout: Option<Duration>,
 }
 
 impl Default for Limits {
     fn default() -> Self {
-        Self { max_sessions: 256, max_envs_per_session: 4096, idle_timeout: Duration::from_secs(600) }
+        Self {
+            max_sessions: 256,
+            max_envs_per_session: 4096,
+            idle_timeout: Duration::from_secs(600),
+            max_message_bytes: 16 * 1024 * 1024,
+            call_timeout: Some(Duration::from_secs(60)),
+        }
     }
 }
 
-/// 64 bits from the OS-seeded hasher keys (no extra dependency needed).
+/// 64 bits from the operating system's CSPRNG.
 pub(crate) fn os_random_u64() -> u64 {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let mut h = RandomState::new().build_hasher();
-    h.write_u64(COUNTER.fetch_add(1, Ordering::Relaxed));
-    h.finish()
+    let mut b = [0u8; 8];
+    getrandom::fill(&mut b).expect("the OS random source is available");
+    u64::from_le_bytes(b)
+}
+
+/// A session id: the env id and 128 bits from the OS CSPRNG (unguessable,
+/// so one client cannot step another's session by guessing its id).
+pub(crate) fn new_session_id(env_id: &str) -> String {
+    let mut b = [0u8; 16];
+    getrandom::fill(&mut b).expect("the OS random source is available");
+    format!("{env_id}-{:032x}", u128::from_le_bytes(b))
 }
 
 #[derive(Debug)]
@@ -156,7 +171,7 @@ impl Registry {
                 (0..args.num_envs as u64).map(|i| base.wrapping_add(i)).collect()
             }
         };
-        let id = format!("{}-{:016x}", args.env_id, os_random_u64());
+        let id = new_session_id(&args.env_id);
         let sid = id.clone();
         let session =
             tokio::task::spawn_blocking(move || Session::new(sid, kind.as_ref(), &args.overrides, seeds, args.mode))

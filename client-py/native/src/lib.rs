@@ -13,14 +13,14 @@
 
 use std::time::Duration;
 
-use pmtg_server::proto::{self, env_service_client::EnvServiceClient};
+use pmtg_server::client::{ClientOptions, RawClient, connect_channel, raw_client};
+use pmtg_server::proto;
 use prost::Message;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
-use tonic::transport::{Channel as TonicChannel, Endpoint};
 use tonic::{Code, Status, Streaming};
 
 pyo3::create_exception!(_native, NativeRpcError, PyException, "A failed RPC: args are (code, message).");
@@ -34,7 +34,7 @@ struct Stream {
 #[pyclass(module = "pmtg_client._native")]
 struct Channel {
     rt: tokio::runtime::Runtime,
-    client: EnvServiceClient<TonicChannel>,
+    client: RawClient,
     stream: Option<Stream>,
     target: String,
 }
@@ -50,7 +50,7 @@ fn unavailable(target: &str, what: impl std::fmt::Display) -> Status {
 }
 
 impl Channel {
-    async fn unary(client: &mut EnvServiceClient<TonicChannel>, method: &str, req: &[u8]) -> CallResult {
+    async fn unary(client: &mut RawClient, method: &str, req: &[u8]) -> CallResult {
         Ok(match method {
             "GetServerInfo" => {
                 client.get_server_info(decode::<proto::GetServerInfoRequest>(req)?).await?.into_inner().encode_to_vec()
@@ -78,7 +78,7 @@ impl Channel {
     /// answer to a bad request (the stream stays usable); `Err(Err(status))`
     /// is a broken stream.
     async fn on_stream(
-        client: &mut EnvServiceClient<TonicChannel>,
+        client: &mut RawClient,
         slot: &mut Option<Stream>,
         target: &str,
         request: proto::session_request::Request,
@@ -89,7 +89,7 @@ impl Channel {
             let responses = client
                 .session(ReceiverStream::new(rx))
                 .await
-                .map_err(|s| Err(unavailable(target, s.message())))?
+                .map_err(|s| Err(if s.code() == Code::Unavailable { unavailable(target, s.message()) } else { s }))?
                 .into_inner();
             *slot = Some(Stream { tx, responses });
         }
@@ -121,9 +121,20 @@ fn raise(status: Status) -> PyErr {
 
 #[pymethods]
 impl Channel {
-    /// Connects to `target` ("HOST:PORT"), waiting at most `connect_timeout` seconds.
+    /// Connects to `target` ("HOST:PORT"), waiting at most `connect_timeout`
+    /// seconds; `token` is sent as `authorization: Bearer <token>`; with
+    /// `tls_ca_pem` the connection is TLS, trusting that PEM certificate, and
+    /// `tls_domain` overrides the name checked against it.
     #[new]
-    fn new(py: Python<'_>, target: String, connect_timeout: f64) -> PyResult<Self> {
+    #[pyo3(signature = (target, connect_timeout, token=None, tls_ca_pem=None, tls_domain=None))]
+    fn new(
+        py: Python<'_>,
+        target: String,
+        connect_timeout: f64,
+        token: Option<String>,
+        tls_ca_pem: Option<Vec<u8>>,
+        tls_domain: Option<String>,
+    ) -> PyResult<Self> {
         // One background worker keeps driving the HTTP/2 connection between
         // calls (pings, GOAWAY on server shutdown); a current-thread runtime
         // would only run inside a call and stall a server's graceful shutdown.
@@ -133,17 +144,19 @@ impl Channel {
             .enable_all()
             .build()
             .map_err(|e| PyException::new_err(format!("tokio runtime: {e}")))?;
-        let uri = format!("http://{target}");
-        let wait = Duration::from_secs_f64(connect_timeout.max(0.0));
+        let opts = ClientOptions {
+            token,
+            tls_ca_pem,
+            tls_domain,
+            connect_timeout: Duration::from_secs_f64(connect_timeout.max(0.0)),
+            ..ClientOptions::default()
+        };
         let client = py.detach(|| {
             rt.block_on(async {
-                let endpoint = Endpoint::from_shared(uri)
-                    .map_err(|e| Status::invalid_argument(format!("target {target:?}: {e}")))?;
-                let channel =
-                    endpoint.connect_timeout(wait).tcp_nodelay(true).connect().await.map_err(|e| {
-                        unavailable(&target, format!("cannot connect within {connect_timeout} s ({e})"))
-                    })?;
-                Ok::<_, Status>(EnvServiceClient::new(channel))
+                let channel = connect_channel(&target, &opts)
+                    .await
+                    .map_err(|e| unavailable(&target, format!("cannot connect within {connect_timeout} s ({e})")))?;
+                raw_client(channel, &opts).map_err(Status::invalid_argument)
             })
         });
         Ok(Self { rt, client: client.map_err(raise)?, stream: None, target })

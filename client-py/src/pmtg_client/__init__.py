@@ -21,14 +21,15 @@ from . import errors
 from .connection import DEFAULT_TARGET, PROTOCOL_VERSION, Connection, EnvInfo, EnvSpec, Session, StepResult
 from .env import PmtgEnv, PmtgVectorEnv
 from .errors import (DeadlineExceededError, FailedPreconditionError, InternalServerError, InvalidArgumentError,
-                     NotFoundError, PmtgError, ProtocolError, ResourceExhaustedError, ServerUnavailableError)
+                     NotFoundError, PmtgError, ProtocolError, ResourceExhaustedError, ServerUnavailableError,
+                     UnauthenticatedError)
 from .server import LocalServer, find_server_binary
 
 __all__ = [
     "DEFAULT_TARGET", "PROTOCOL_VERSION", "Connection", "DeadlineExceededError", "EnvInfo", "EnvSpec",
     "FailedPreconditionError", "InternalServerError", "InvalidArgumentError", "LocalServer", "NotFoundError",
     "PmtgEnv", "PmtgError", "PmtgVectorEnv", "ProtocolError", "ResourceExhaustedError", "ServerUnavailableError",
-    "Session", "StepResult", "errors", "find_server_binary", "make", "make_sb3_vec_env", "make_vec",
+    "Session", "StepResult", "UnauthenticatedError", "errors", "find_server_binary", "make", "make_sb3_vec_env", "make_vec",
 ]
 
 

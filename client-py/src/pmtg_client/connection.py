@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import pathlib
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -209,12 +210,18 @@ class _GrpcioTransport:
 
     name = "grpcio"
 
-    def __init__(self, target: str, timeout: float, connect_timeout: float):
+    def __init__(self, target: str, timeout: float, connect_timeout: float, token: str | None = None,
+                 tls_ca_pem: bytes | None = None, tls_domain: str | None = None):
         self.target, self.timeout = target, timeout
-        self._channel = grpc.insecure_channel(target, options=[
-            ("grpc.enable_http_proxy", 0),
-            ("grpc.max_receive_message_length", 64 * 1024 * 1024),
-        ])
+        self._metadata = (("authorization", f"Bearer {token}"),) if token else None
+        options = [("grpc.enable_http_proxy", 0), ("grpc.max_receive_message_length", 64 * 1024 * 1024)]
+        if tls_ca_pem is not None:
+            if tls_domain:
+                options.append(("grpc.ssl_target_name_override", tls_domain))
+            creds = grpc.ssl_channel_credentials(root_certificates=tls_ca_pem)
+            self._channel = grpc.secure_channel(target, creds, options=options)
+        else:
+            self._channel = grpc.insecure_channel(target, options=options)
         try:
             grpc.channel_ready_future(self._channel).result(timeout=connect_timeout)
         except grpc.FutureTimeoutError:
@@ -226,7 +233,7 @@ class _GrpcioTransport:
 
     def call(self, method: str, request: Any) -> Any:
         try:
-            return getattr(self._stub, method)(request, timeout=self.timeout)
+            return getattr(self._stub, method)(request, timeout=self.timeout, metadata=self._metadata)
         except grpc.RpcError as e:
             raise errors.from_rpc_error(e, self.target) from None
 
@@ -240,11 +247,12 @@ class _NativeTransport:
 
     name = "native"
 
-    def __init__(self, target: str, timeout: float, connect_timeout: float, module: Any):
+    def __init__(self, target: str, timeout: float, connect_timeout: float, module: Any, token: str | None = None,
+                 tls_ca_pem: bytes | None = None, tls_domain: str | None = None):
         self.target, self.timeout = target, timeout
         self._error = module.NativeRpcError
         try:
-            self._channel = module.Channel(target, connect_timeout)
+            self._channel = module.Channel(target, connect_timeout, token, tls_ca_pem, tls_domain)
         except module.NativeRpcError as e:
             raise errors.ServerUnavailableError(
                 f"no pmtg server answered at {target} within {connect_timeout} s "
@@ -276,12 +284,23 @@ class Connection:
     "auto" (native when the extension is built, else grpcio). The default is
     $PMTG_TRANSPORT, else "auto". With "native", sessions are bound to the
     connection's stream and close when it does.
+
+    `token`: the bearer token of a server started with authentication
+    (default $PMTG_AUTH_TOKEN); a missing or wrong one raises
+    UnauthenticatedError. `tls_ca`: connect with TLS, trusting this PEM
+    certificate (a path, or the PEM bytes; default $PMTG_TLS_CA);
+    `tls_domain`: the name to check the server certificate against (default:
+    the target's host).
     """
 
     def __init__(self, target: str = DEFAULT_TARGET, timeout: float = 30.0, connect_timeout: float = 10.0,
-                 transport: str | None = None):
+                 transport: str | None = None, token: str | None = None, tls_ca: str | bytes | None = None,
+                 tls_domain: str | None = None):
         self.target = target
         self.timeout = timeout
+        token = token if token is not None else os.environ.get("PMTG_AUTH_TOKEN") or None
+        tls_ca = tls_ca if tls_ca is not None else os.environ.get("PMTG_TLS_CA") or None
+        tls_ca_pem = tls_ca if isinstance(tls_ca, bytes) or tls_ca is None else pathlib.Path(tls_ca).read_bytes()
         choice = transport or os.environ.get("PMTG_TRANSPORT", "auto")
         if choice not in ("auto", "native", "grpcio"):
             raise ValueError(f"transport: {choice!r} is not 'auto', 'native' or 'grpcio'")
@@ -290,8 +309,8 @@ class Connection:
             raise ImportError("transport='native' needs the compiled extension pmtg_client._native "
                               "(install with `pip install ./client-py`, which builds it)")
         self._transport: _GrpcioTransport | _NativeTransport = (
-            _NativeTransport(target, timeout, connect_timeout, native) if native is not None
-            else _GrpcioTransport(target, timeout, connect_timeout))
+            _NativeTransport(target, timeout, connect_timeout, native, token, tls_ca_pem, tls_domain)
+            if native is not None else _GrpcioTransport(target, timeout, connect_timeout, token, tls_ca_pem, tls_domain))
         self.server_info = self.call("GetServerInfo", pb.GetServerInfoRequest())
         if self.server_info.protocol_version.split(".")[0] != PROTOCOL_VERSION.split(".")[0]:
             self.close()

@@ -65,6 +65,13 @@ class InternalServerError(PmtgError, RuntimeError):
     code = grpc.StatusCode.INTERNAL
 
 
+class UnauthenticatedError(PmtgError, PermissionError):
+    """The server requires a bearer token and the call had none, or a wrong one
+    (pass `token=` to Connection, or set $PMTG_AUTH_TOKEN)."""
+
+    code = grpc.StatusCode.UNAUTHENTICATED
+
+
 class ProtocolError(PmtgError, RuntimeError):
     """The server speaks an incompatible protocol or sent malformed data."""
 
@@ -72,7 +79,7 @@ class ProtocolError(PmtgError, RuntimeError):
 _BY_CODE = {
     cls.code: cls
     for cls in (InvalidArgumentError, NotFoundError, FailedPreconditionError, ResourceExhaustedError,
-                ServerUnavailableError, DeadlineExceededError, InternalServerError)
+                ServerUnavailableError, DeadlineExceededError, InternalServerError, UnauthenticatedError)
 }
 
 

@@ -6,7 +6,9 @@
 //! track for `control_dt / physics_dt` physics steps.
 //!
 //! * `pmtg`: action `[swing_0, extension_0, .., swing_3, extension_3,
-//!   tg_frequency, tg_amplitude, tg_height]`, `u = u_tg + u_fb`;
+//!   tg_frequency_delta, tg_amplitude_delta, tg_height_delta]`, `u = u_tg + u_fb`;
+//!   the TG runs at the nominal `tg_nominal_*` parameters plus the deltas, so
+//!   a zero action is the open-loop gait;
 //!   observation `[roll, pitch, roll_rate, pitch_rate, target_speed, sin phi, cos phi]`.
 //! * `reactive`: action the 8 leg-pose values around the neutral stance
 //!   (`u = u_fb`); observation the first five of the above.
@@ -34,7 +36,7 @@ use crate::error::EnvError;
 use crate::pmtg::PmtgLayer;
 use crate::rng::Rng;
 use crate::spec::{EnvSpec, TensorSpec};
-use crate::tg::{self, LegTg, LegTgConstants, TrajectoryGenerator};
+use crate::tg::{self, LegTg, LegTgConstants, LegTgParams, TrajectoryGenerator};
 
 use super::leg;
 use super::motor::Motor;
@@ -148,16 +150,43 @@ impl MinitaurKind {
                     K::number("latency", "age of the IMU reading the policy sees (s)", 0.0, 0.0, 0.1),
                     K::number("fall_height", "fallen when the chassis is below this height (m)", 0.10, 0.0, 0.3),
                     K::number("residual_limit", "bound of the PMTG residuals (rad)", 0.3, 0.0, 1.5),
-                    K::number("tg_swing_center", "TG constant C_s (rad)", 0.0, -1.0, 1.0),
+                    K::number(
+                        "tg_nominal_frequency",
+                        "TG frequency f0 (Hz) when the policy's tg_frequency_delta is 0",
+                        2.690551,
+                        0.0,
+                        f64::from(TG_FREQUENCY_MAX),
+                    ),
+                    K::number(
+                        "tg_nominal_amplitude",
+                        "TG swing amplitude alpha0 (rad) when tg_amplitude_delta is 0",
+                        0.325257,
+                        0.0,
+                        f64::from(TG_AMPLITUDE_MAX),
+                    ),
+                    K::number(
+                        "tg_nominal_height",
+                        "TG walking height h0 (rad of extension) when tg_height_delta is 0",
+                        -0.070604,
+                        f64::from(TG_HEIGHT_RANGE.0),
+                        f64::from(TG_HEIGHT_RANGE.1),
+                    ),
+                    K::number("tg_swing_center", "TG constant C_s (rad)", -0.044927, -1.0, 1.0),
                     K::number(
                         "tg_extension_amplitude",
                         "TG constant A_e (rad): leg shortening in swing",
-                        0.25,
+                        0.27403,
                         0.0,
                         1.0,
                     ),
-                    K::number("tg_extension_difference", "TG constant theta (rad)", 0.0, -0.5, 0.5),
-                    K::number("tg_swing_fraction", "TG constant beta: fraction of a cycle in swing", 0.25, 0.05, 0.95),
+                    K::number("tg_extension_difference", "TG constant theta (rad)", -0.08746, -0.5, 0.5),
+                    K::number(
+                        "tg_swing_fraction",
+                        "TG constant beta: fraction of a cycle in swing",
+                        0.166293,
+                        0.05,
+                        0.95,
+                    ),
                     K::number(
                         "settle_seconds",
                         "standing time before an episode starts (s, not part of the episode)",
@@ -341,7 +370,11 @@ impl Minitaur {
             swing_fraction: c.number("tg_swing_fraction"),
         };
         let gait = tg::gait(c.choice("gait")).expect("schema lists known gaits");
-        let layer = PmtgLayer::new(LegTg::new(constants, gait, TG_FREQUENCY_MAX, TG_AMPLITUDE_MAX, TG_HEIGHT_RANGE));
+        let nominal =
+            [c.number("tg_nominal_frequency"), c.number("tg_nominal_amplitude"), c.number("tg_nominal_height")];
+        let params =
+            LegTgParams { nominal, f_max: TG_FREQUENCY_MAX, alpha_max: TG_AMPLITUDE_MAX, h_range: TG_HEIGHT_RANGE };
+        let layer = PmtgLayer::new(LegTg::new(constants, gait, params));
 
         let imu = [
             ("roll", -std::f32::consts::PI, std::f32::consts::PI),
@@ -559,7 +592,7 @@ impl Env for Minitaur {
         let mut params = [0.0; 3];
         if self.s.pmtg {
             self.layer.control(action, self.s.control_dt, &mut u);
-            params = [8, 9, 10].map(|i| f64::from(action[i]));
+            params = self.layer.tg().applied();
         } else {
             for (u, a) in u.iter_mut().zip(action) {
                 *u = f64::from(*a);
@@ -651,7 +684,10 @@ mod tests {
         let p = make(&[]);
         assert_eq!(p.spec().observation.dim(), 7);
         assert_eq!(p.spec().action.dim(), 11);
-        assert_eq!(&p.spec().action.element_names[8..], ["tg_frequency", "tg_amplitude", "tg_height"]);
+        assert_eq!(
+            &p.spec().action.element_names[8..],
+            ["tg_frequency_delta", "tg_amplitude_delta", "tg_height_delta"]
+        );
         assert_eq!(p.spec().max_episode_steps, 2500);
         let r = make(&[("controller", Value::Text("reactive".into()))]);
         assert_eq!((r.spec().observation.dim(), r.spec().action.dim()), (5, 8));

@@ -1,0 +1,415 @@
+"""Stable-Baselines3 PPO against a pmtg-server: the paper's figure-eight and
+Minitaur experiments, a plot of the learning curves and a client benchmark.
+
+    python -m pmtg_client.train figure-eight --steps 100000 --seeds 0,1,2 --out runs/ppo-figure-eight
+    python -m pmtg_client.train minitaur --steps 200000 --seeds 0 --out runs/ppo-minitaur
+    python -m pmtg_client.train plot runs/ppo-figure-eight --out curves.png
+    python -m pmtg_client.train bench --steps 8192
+
+Without `--target` a pmtg-server is started on 127.0.0.1:0 for the run (see
+`pmtg_client.LocalServer`) and stopped at the end. Every run folder gets
+`curve.csv` (env_steps, wall_seconds, mean_episode_return, episodes: one row
+per PPO rollout, the mean over the episodes that ended in it), `summary.json`
+(the deterministic evaluation) and `model.zip`; `--tensorboard DIR` adds
+SB3's TensorBoard logs. Needs the `train` extra (stable-baselines3, torch).
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import json
+import pathlib
+import statistics
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+import numpy as np
+
+from .server import LocalServer
+
+#: PPO settings per env (SB3 defaults otherwise). Two ReLU layers as the paper.
+PPO_DEFAULTS: dict[str, dict[str, Any]] = {
+    "figure-eight": {"n_steps": 256, "batch_size": 256, "n_epochs": 10, "learning_rate": 3e-4, "gamma": 0.99,
+                     "gae_lambda": 0.95, "ent_coef": 0.0, "hidden": 64},
+    "minitaur": {"n_steps": 512, "batch_size": 512, "n_epochs": 10, "learning_rate": 3e-4, "gamma": 0.995,
+                 "gae_lambda": 0.95, "ent_coef": 0.0, "hidden": 64},
+}
+CONTROLLERS = {"figure-eight": ("pmtg", "reactive", "reactive_time"), "minitaur": ("pmtg", "reactive")}
+LABELS = {"pmtg": "PMTG + PPO", "reactive": "Vanilla PPO", "reactive_time": "PPO + time signal"}
+
+
+def say(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def server_target(target: str | None) -> Iterator[str]:
+    """`target`, or a LocalServer's address for the duration."""
+    if target:
+        yield target
+        return
+    with LocalServer() as srv:
+        say(f"started pmtg-server at {srv.address} (pass --target to use a running one)")
+        yield srv.address
+
+
+def _timed(venv: Any) -> Any:
+    """Wraps an SB3 VecEnv so the time spent in reset/step_wait (waiting on the
+    server) is summed in `.env_seconds`."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    class Timed(VecEnvWrapper):
+        def __init__(self, v: Any):
+            super().__init__(v)
+            self.env_seconds = 0.0
+
+        def reset(self):
+            t = time.perf_counter()
+            out = self.venv.reset()
+            self.env_seconds += time.perf_counter() - t
+            return out
+
+        def step_async(self, actions):
+            t = time.perf_counter()
+            self.venv.step_async(actions)
+            self.env_seconds += time.perf_counter() - t
+
+        def step_wait(self):
+            t = time.perf_counter()
+            out = self.venv.step_wait()
+            self.env_seconds += time.perf_counter() - t
+            return out
+
+    return Timed(venv)
+
+
+def make_venv(env_id: str, num_envs: int, target: str, seed: int, config: dict[str, Any], batched: bool = True):
+    """One batched session of `num_envs` (one RPC per step), or SB3's
+    DummyVecEnv of `num_envs` single-env clients (one RPC per env per step)."""
+    import pmtg_client
+
+    if batched:
+        venv = pmtg_client.make_sb3_vec_env(env_id, num_envs, target=target, **config)
+    else:
+        from stable_baselines3.common.monitor import Monitor  # noqa: F401  (SB3 wraps single envs itself)
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        venv = DummyVecEnv([lambda: pmtg_client.make(env_id, target=target, **config) for _ in range(num_envs)])
+    venv.seed(seed)
+    return venv
+
+
+class CurveLogger:
+    """SB3 callback: one CSV row per rollout with the mean return of the
+    episodes that ended in it (from VecMonitor's `info["episode"]`)."""
+
+    def __new__(cls, *args: Any, **kwargs: Any):
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class _Logger(BaseCallback):
+            def __init__(self, path: pathlib.Path, start: float, quiet: bool):
+                super().__init__()
+                self.path, self.start, self.quiet = path, start, quiet
+                self.returns: list[float] = []
+                self.rows: list[tuple[int, float, float, int]] = []
+                self.file = path.open("w", newline="")
+                self.writer = csv.writer(self.file)
+                self.writer.writerow(["env_steps", "wall_seconds", "mean_episode_return", "episodes"])
+
+            def _on_step(self) -> bool:
+                for info in self.locals.get("infos", []):
+                    ep = info.get("episode")
+                    if ep is not None:
+                        self.returns.append(float(ep["r"]))
+                return True
+
+            def _on_rollout_end(self) -> None:
+                if not self.returns:
+                    return
+                row = (self.num_timesteps, time.perf_counter() - self.start, float(np.mean(self.returns)),
+                       len(self.returns))
+                self.rows.append(row)
+                self.writer.writerow([row[0], f"{row[1]:.2f}", f"{row[2]:.6g}", row[3]])
+                self.file.flush()
+                if not self.quiet:
+                    say(f"  {row[0]:>8} steps  {row[1]:7.1f} s  mean episode return {row[2]:10.3f}  "
+                        f"({row[3]} episodes)")
+                self.returns = []
+
+            def _on_training_end(self) -> None:
+                self.file.close()
+
+        return _Logger(*args, **kwargs)
+
+
+def evaluate(model: Any, env_id: str, target: str, config: dict[str, Any], seeds: Sequence[int]) -> dict[str, Any]:
+    """Deterministic episodes of `model`, and of a policy that does nothing
+    (action 0) on the same seeds."""
+    import pmtg_client
+
+    env = pmtg_client.make(env_id, target=target, **config)
+    out: dict[str, Any] = {"seeds": list(seeds)}
+    try:
+        for name, act in (("policy", lambda o: model.predict(o, deterministic=True)[0]),
+                          ("zero_action", lambda o: np.zeros(env.action_space.shape, np.float32))):
+            rets, steps, errs, falls = [], [], [], 0
+            for s in seeds:
+                obs, _ = env.reset(seed=int(s))
+                total, n, err = 0.0, 0, 0.0
+                while True:
+                    obs, r, term, trunc, info = env.step(act(obs))
+                    total += r
+                    n += 1
+                    if "forward_speed" in info:
+                        err += abs(info["forward_speed"] - info["target_speed"])
+                    if term or trunc:
+                        falls += int(term)
+                        break
+                rets.append(total)
+                steps.append(n)
+                errs.append(err / n)
+            out[name] = {"mean_return": float(np.mean(rets)), "returns": rets, "steps": steps}
+            if env_id == "figure-eight":
+                out[name]["mean_distance_per_step"] = float(np.mean([-r / n for r, n in zip(rets, steps)]))
+            else:
+                out[name]["mean_abs_speed_error"] = float(np.mean(errs))
+                out[name]["falls"] = falls
+        if env_id == "figure-eight":
+            out["return_fraction_of_zero_action"] = out["policy"]["mean_return"] / out["zero_action"]["mean_return"]
+    finally:
+        env.close()
+    return out
+
+
+def run_ppo(env_id: str, controller: str, seed: int, steps: int, target: str, out: pathlib.Path, *,
+            num_envs: int = 16, config: dict[str, Any] | None = None, tensorboard: str | None = None,
+            eval_episodes: int = 3, batched: bool = True, quiet: bool = False,
+            ppo: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Trains PPO on `env_id` with `controller` for `steps` env steps and
+    writes curve.csv, summary.json and model.zip into `out`."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = {"controller": controller, **(config or {})}
+    hp = {**PPO_DEFAULTS[env_id], **(ppo or {})}
+    hidden = int(hp.pop("hidden"))
+    venv = _timed(VecMonitor(make_venv(env_id, num_envs, target, seed, cfg, batched)))
+    start = time.perf_counter()
+    try:
+        model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, tensorboard_log=tensorboard,
+                    policy_kwargs={"net_arch": [hidden, hidden], "activation_fn": torch.nn.ReLU}, **hp)
+        logger = CurveLogger(out / "curve.csv", start, quiet)
+        model.learn(total_timesteps=steps, callback=logger, tb_log_name=f"{env_id}-{controller}-seed{seed}")
+        wall = time.perf_counter() - start
+        env_seconds = venv.env_seconds
+    finally:
+        venv.close()
+    model.save(out / "model.zip")
+    summary = {
+        "env": env_id, "controller": controller, "seed": seed, "config": cfg, "num_envs": num_envs,
+        "batched_session": batched, "env_steps": int(model.num_timesteps), "wall_seconds": wall,
+        "env_steps_per_second": model.num_timesteps / wall, "env_wait_seconds": env_seconds,
+        "env_wait_share": env_seconds / wall, "ppo": {**hp, "hidden": [hidden, hidden], "activation": "relu"},
+        "torch_threads": torch.get_num_threads(),
+        "final_train_return": logger.rows[-1][2] if logger.rows else None,
+        "first_train_return": logger.rows[0][2] if logger.rows else None,
+    }
+    if eval_episodes > 0:
+        summary["eval"] = evaluate(model, env_id, target, cfg, [10_000 + i for i in range(eval_episodes)])
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def _parse_config(pairs: Sequence[str]) -> dict[str, Any]:
+    cfg: dict[str, Any] = {}
+    for p in pairs:
+        if "=" not in p:
+            raise SystemExit(f"--config {p!r}: expected KEY=VALUE")
+        k, v = p.split("=", 1)
+        val: Any = v
+        if v in ("true", "false"):
+            val = v == "true"
+        else:
+            for conv in (int, float):
+                try:
+                    val = conv(v)
+                    break
+                except ValueError:
+                    pass
+        cfg[k.strip()] = val
+    return cfg
+
+
+def _experiment(args: argparse.Namespace) -> int:
+    import torch
+
+    torch.set_num_threads(args.torch_threads)
+    env_id = args.command
+    controllers = args.controllers.split(",") if args.controllers else list(CONTROLLERS[env_id])
+    for c in controllers:
+        if c not in CONTROLLERS[env_id]:
+            raise SystemExit(f"--controllers: {c!r} is not one of {', '.join(CONTROLLERS[env_id])}")
+    seeds = [int(s) for s in args.seeds.split(",")]
+    config = _parse_config(args.config)
+    root = pathlib.Path(args.out)
+    rows = []
+    with server_target(args.target) as target:
+        for c in controllers:
+            for s in seeds:
+                run_dir = root / f"{c}-seed{s}"
+                say(f"{env_id} {c} seed {s}: PPO for {args.steps} env steps, {args.num_envs} envs -> {run_dir}")
+                r = run_ppo(env_id, c, s, args.steps, target, run_dir, num_envs=args.num_envs, config=config,
+                            tensorboard=args.tensorboard, eval_episodes=args.eval_episodes, quiet=args.quiet)
+                ev = r.get("eval", {}).get("policy", {})
+                say(f"  done in {r['wall_seconds']:.0f} s ({r['env_steps_per_second']:.0f} env steps/s, "
+                    f"{100 * r['env_wait_share']:.0f}% waiting on the server); eval return "
+                    f"{ev.get('mean_return', float('nan')):.3f}")
+                rows.append(r)
+    _write_table(root, env_id, rows)
+    return 0
+
+
+def _write_table(root: pathlib.Path, env_id: str, rows: list[dict[str, Any]]) -> None:
+    """summary.md: median over seeds per controller."""
+    lines = [f"# PPO on {env_id}: median (min-max) over seeds, deterministic evaluation", ""]
+    if env_id == "figure-eight":
+        lines += ["| controller | seeds | env steps | eval return | fraction of zero-action return | "
+                  "distance per step (m) |", "|---|---|---|---|---|---|"]
+    else:
+        lines += ["| controller | seeds | env steps | eval return | mean abs speed error (m/s) | falls |",
+                  "|---|---|---|---|---|---|"]
+
+    def fmt(vals: list[float], p: int = 3) -> str:
+        return f"{statistics.median(vals):.{p}f} ({min(vals):.{p}f} to {max(vals):.{p}f})"
+
+    for c in dict.fromkeys(r["controller"] for r in rows):
+        rs = [r for r in rows if r["controller"] == c and "eval" in r]
+        if not rs:
+            continue
+        ret = [r["eval"]["policy"]["mean_return"] for r in rs]
+        steps = rs[0]["env_steps"]
+        if env_id == "figure-eight":
+            frac = [r["eval"]["return_fraction_of_zero_action"] for r in rs]
+            dist = [r["eval"]["policy"]["mean_distance_per_step"] for r in rs]
+            lines.append(f"| {LABELS[c]} (`{c}`) | {len(rs)} | {steps} | {fmt(ret, 1)} | {fmt(frac)} | {fmt(dist)} |")
+        else:
+            err = [r["eval"]["policy"]["mean_abs_speed_error"] for r in rs]
+            falls = sum(r["eval"]["policy"]["falls"] for r in rs)
+            lines.append(f"| {LABELS[c]} (`{c}`) | {len(rs)} | {steps} | {fmt(ret, 1)} | {fmt(err)} | {falls} |")
+    if env_id == "figure-eight" and rows and "eval" in rows[0]:
+        z = rows[0]["eval"]["zero_action"]
+        lines += ["", f"A policy that does nothing (action 0) returns {z['mean_return']:.1f} "
+                      f"({z['mean_distance_per_step']:.3f} m per step) on the same evaluation seeds."]
+    (root / "summary.md").write_text("\n".join(lines) + "\n")
+    say((root / "summary.md").read_text())
+
+
+def _read_curve(path: pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
+    with path.open() as f:
+        rows = list(csv.DictReader(f))
+    return (np.array([float(r["env_steps"]) for r in rows]), np.array([float(r["mean_episode_return"]) for r in rows]))
+
+
+def plot(roots: Sequence[str], out: str, title: str | None = None) -> None:
+    """Median and min-max band over seeds per controller, return vs env steps
+    (the paper's "Learning curves for the 2D Synthetic Control Problem")."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    env_id = None
+    for root in roots:
+        for summary in sorted(pathlib.Path(root).glob("*/summary.json")):
+            s = json.loads(summary.read_text())
+            env_id = s["env"]
+            runs.setdefault(s["controller"], []).append(_read_curve(summary.parent / "curve.csv"))
+    if not runs:
+        raise SystemExit(f"no runs (*/summary.json) under {', '.join(roots)}")
+    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
+    for c, curves in runs.items():
+        grid = np.linspace(max(x[0] for x, _ in curves), min(x[-1] for x, _ in curves), 100)
+        ys = np.array([np.interp(grid, x, y) for x, y in curves])
+        line, = ax.plot(grid, np.median(ys, axis=0), label=f"{LABELS.get(c, c)} ({len(curves)} seeds)")
+        ax.fill_between(grid, ys.min(axis=0), ys.max(axis=0), alpha=0.2, color=line.get_color())
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("mean episode return")
+    ax.set_title(title or f"PPO learning curves: {env_id} (median, min-max band)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out)
+    say(f"wrote {out}")
+
+
+def bench(args: argparse.Namespace) -> int:
+    """PPO env steps/s with one batched session of N envs vs SB3's DummyVecEnv
+    of N single-env clients, and the share of wall time waiting on the server."""
+    import tempfile
+
+    import torch
+
+    torch.set_num_threads(args.torch_threads)
+    results = {}
+    with server_target(args.target) as target, tempfile.TemporaryDirectory() as tmp:
+        for batched in (True, False):
+            name = f"batched session of {args.num_envs}" if batched else f"DummyVecEnv of {args.num_envs} clients"
+            r = run_ppo(args.env, "pmtg", 0, args.steps, target, pathlib.Path(tmp) / name, num_envs=args.num_envs,
+                        eval_episodes=0, batched=batched, quiet=True,
+                        ppo={"n_steps": max(1, args.steps // (2 * args.num_envs)),
+                             "batch_size": max(1, args.steps // 2)})
+            results[name] = r
+            say(f"{args.env}, {name}: {r['env_steps_per_second']:.0f} env steps/s over {r['env_steps']} steps, "
+                f"{100 * r['env_wait_share']:.1f}% of wall time waiting on the server "
+                f"({r['env_wait_seconds']:.2f} of {r['wall_seconds']:.2f} s)")
+    a, b = results.values()
+    say(f"ratio batched / DummyVecEnv: {a['env_steps_per_second'] / b['env_steps_per_second']:.2f}x")
+    if args.json:
+        pathlib.Path(args.json).write_text(json.dumps(results, indent=2))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m pmtg_client.train", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    for env_id, steps in (("figure-eight", 100_000), ("minitaur", 200_000)):
+        e = sub.add_parser(env_id, help=f"PPO on {env_id} for each controller and seed")
+        e.add_argument("--controllers", help=f"comma-separated (default {','.join(CONTROLLERS[env_id])})")
+        e.add_argument("--seeds", default="0,1,2", help="comma-separated PPO seeds (default 0,1,2)")
+        e.add_argument("--steps", type=int, default=steps, help=f"env steps per run (default {steps})")
+        e.add_argument("--num-envs", type=int, default=16, help="envs in the batched session (default 16)")
+        e.add_argument("--config", action="append", default=[], metavar="KEY=VALUE", help="env config (repeatable)")
+        e.add_argument("--target", help="a running pmtg-server HOST:PORT (default: start one)")
+        e.add_argument("--out", default=f"runs/ppo-{env_id}", help="folder for one sub-folder per run")
+        e.add_argument("--tensorboard", help="write TensorBoard logs under this folder")
+        e.add_argument("--eval-episodes", type=int, default=3, help="deterministic evaluation episodes (default 3)")
+        e.add_argument("--torch-threads", type=int, default=1, help="torch CPU threads (default 1)")
+        e.add_argument("--quiet", action="store_true", help="no per-rollout lines")
+    pl = sub.add_parser("plot", help="draw learning curves of run folders")
+    pl.add_argument("roots", nargs="+", help="folders written by the figure-eight / minitaur commands")
+    pl.add_argument("--out", default="ppo-curves.png")
+    pl.add_argument("--title")
+    b = sub.add_parser("bench", help="batched session vs DummyVecEnv of single clients under PPO")
+    b.add_argument("--env", default="figure-eight", choices=sorted(CONTROLLERS))
+    b.add_argument("--steps", type=int, default=16384)
+    b.add_argument("--num-envs", type=int, default=16)
+    b.add_argument("--target")
+    b.add_argument("--torch-threads", type=int, default=1)
+    b.add_argument("--json", help="also write the figures as JSON here")
+    args = p.parse_args(argv)
+    if args.command == "plot":
+        plot(args.roots, args.out, args.title)
+        return 0
+    if args.command == "bench":
+        return bench(args)
+    return _experiment(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
