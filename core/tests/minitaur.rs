@@ -218,3 +218,14 @@ fn feet_in_info_rest_on_the_ground_when_standing() {
     }
     assert_eq!(r.get("push_z"), 0.0);
 }
+
+#[test]
+fn a_blow_up_ends_the_episode_with_physics_error_and_finite_values() {
+    // rapier quarantines a body whose state goes NaN (rolls it back and
+    // disables it); the env must notice that and end the episode.
+    let mut r = Run::new(&[no_pushes(), ("debug_blowup_at_step", Value::Integer(5))], 0);
+    let mut errors = Vec::new();
+    let out = r.run(&walk_action(), 1.0, |r| errors.push((r.get("physics_error"), r.get("fell"))));
+    assert_eq!(out, Err(5), "the episode ends at the blow-up");
+    assert_eq!(errors, [(0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (1.0, 1.0)]);
+}

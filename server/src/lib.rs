@@ -87,9 +87,12 @@ pub async fn run(
         .register_encoded_file_descriptor_set(proto::FILE_DESCRIPTOR_SET)
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
         .build_v1()?;
-    let env_service = proto::env_service_server::EnvServiceServer::new(service::EnvServiceImpl::new(registry.clone()))
-        .max_decoding_message_size(limits.max_message_bytes)
-        .max_encoding_message_size(limits.max_message_bytes);
+    let env_service = proto::env_service_server::EnvServiceServer::new(service::EnvServiceImpl::new(
+        registry.clone(),
+        config.auth_token.is_some(),
+    ))
+    .max_decoding_message_size(limits.max_message_bytes)
+    .max_encoding_message_size(limits.max_message_bytes);
     let auth = security::BearerAuth::new(config.auth_token.as_deref());
     let (a1, a2) = (auth.clone(), auth);
     let env_service = tonic::service::interceptor::InterceptedService::new(env_service, move |r| a1.check(r));

@@ -21,6 +21,8 @@ pub(crate) struct EnvServiceImpl {
     /// The ListEnvs answer: the catalog and its default specs never change,
     /// so it is built once (that builds every env, physics worlds included).
     envs: Result<proto::ListEnvsResponse, Status>,
+    /// Whether the server was started with a bearer token.
+    auth_required: bool,
 }
 
 fn seed_spec(seed: Option<u64>, seeds: Vec<u64>) -> Result<SeedSpec, EnvError> {
@@ -40,9 +42,9 @@ fn major(v: &str) -> &str {
 }
 
 impl EnvServiceImpl {
-    pub(crate) fn new(registry: Arc<Registry>) -> Self {
+    pub(crate) fn new(registry: Arc<Registry>, auth_required: bool) -> Self {
         let envs = Self::describe_all(&registry).map_err(|ApiError(status)| status);
-        Self { registry, envs }
+        Self { registry, envs, auth_required }
     }
 
     fn describe_all(registry: &Registry) -> Result<proto::ListEnvsResponse, ApiError> {
@@ -174,6 +176,9 @@ impl EnvService for EnvServiceImpl {
             max_sessions: l.max_sessions as u32,
             max_envs_per_session: l.max_envs_per_session as u32,
             idle_timeout_seconds: l.idle_timeout.as_secs_f64(),
+            open_sessions: self.registry.len() as u32,
+            max_message_bytes: l.max_message_bytes as u64,
+            auth_required: self.auth_required,
         }))
     }
 

@@ -194,6 +194,13 @@ impl MinitaurKind {
                         0.0,
                         5.0,
                     ),
+                    K::integer(
+                        "debug_blowup_at_step",
+                        "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",
+                        0,
+                        0,
+                        1_000_000,
+                    ),
                     K::flag(
                         "info_body_poses",
                         "add every body's pose (pose_<body>_<px|py|pz|qx|qy|qz|qw>) to info",
@@ -262,6 +269,7 @@ struct Settings {
     fall_height: f64,
     settle: f64,
     poses: bool,
+    blowup_at: u32,
     robot: RobotConfig,
 }
 
@@ -354,6 +362,7 @@ impl Minitaur {
             fall_height: c.number("fall_height"),
             settle: c.number("settle_seconds"),
             poses: c.flag("info_body_poses"),
+            blowup_at: c.integer("debug_blowup_at_step") as u32,
             robot: RobotConfig {
                 physics_dt,
                 solver_iterations: c.integer("solver_iterations") as usize,
@@ -605,6 +614,9 @@ impl Env for Minitaur {
         }
         let targets = Self::motor_targets(&u);
         let start = self.robot.base_position();
+        if self.s.blowup_at > 0 && self.steps + 1 == self.s.blowup_at {
+            self.robot.corrupt_state();
+        }
         let mut push = [0.0; 3];
         for k in 0..self.s.substeps {
             let t = self.time + k as f64 * self.s.robot.physics_dt;

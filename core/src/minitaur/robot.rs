@@ -118,6 +118,8 @@ pub struct Robot {
     /// Foot anchor of motor i's lower link in that link's frame.
     foot_anchor: [Vector; 8],
     config: RobotConfig,
+    /// Set once rapier quarantined a body (its state went NaN or infinite).
+    blown_up: bool,
 }
 
 impl std::fmt::Debug for Robot {
@@ -262,7 +264,7 @@ impl Robot {
                 .contacts_enabled(false);
             world.impulse_joints.insert(lowers[a], lowers[b], closure, true);
         }
-        Self { world, chassis, uppers, lowers, forward, foot_anchor, config }
+        Self { world, chassis, uppers, lowers, forward, foot_anchor, config, blown_up: false }
     }
 
     /// The configuration.
@@ -333,6 +335,10 @@ impl Robot {
             chassis.apply_impulse(v(push[0] * dt, push[1] * dt, push[2] * dt), true);
         }
         self.world.step();
+        // rapier 0.36 contains a non-finite body itself: it rolls the body back
+        // to its last valid pose, zeroes and disables it, and reports it here.
+        // A disabled chassis would go on as a frozen robot, so record it.
+        self.blown_up |= !self.world.physics_pipeline.quarantine().is_empty();
         torques
     }
 
@@ -415,10 +421,22 @@ impl Robot {
     }
 
     /// Whether every body's state is finite.
+    /// Test hook: puts NaN into the chassis velocity, as a solver blow-up
+    /// would (the env's `debug_blowup_at_step`).
+    pub fn corrupt_state(&mut self) {
+        self.world.bodies[self.chassis].set_linvel(Vector::splat(f32::NAN), true);
+    }
+
+    /// Whether the simulation is sound: no body was ever quarantined by
+    /// rapier for non-finite state, and every pose and velocity is finite.
     pub fn is_finite(&self) -> bool {
-        self.bodies().all(|b| {
-            b.translation().is_finite() && b.linvel().is_finite() && b.angvel().is_finite() && b.rotation().is_finite()
-        })
+        !self.blown_up
+            && self.bodies().all(|b| {
+                b.translation().is_finite()
+                    && b.linvel().is_finite()
+                    && b.angvel().is_finite()
+                    && b.rotation().is_finite()
+            })
     }
 }
 

@@ -115,18 +115,24 @@ class GetServerInfoRequest(_message.Message):
     def __init__(self) -> None: ...
 
 class GetServerInfoResponse(_message.Message):
-    __slots__ = ("protocol_version", "server_version", "max_sessions", "max_envs_per_session", "idle_timeout_seconds")
+    __slots__ = ("protocol_version", "server_version", "max_sessions", "max_envs_per_session", "idle_timeout_seconds", "open_sessions", "max_message_bytes", "auth_required")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     SERVER_VERSION_FIELD_NUMBER: _ClassVar[int]
     MAX_SESSIONS_FIELD_NUMBER: _ClassVar[int]
     MAX_ENVS_PER_SESSION_FIELD_NUMBER: _ClassVar[int]
     IDLE_TIMEOUT_SECONDS_FIELD_NUMBER: _ClassVar[int]
+    OPEN_SESSIONS_FIELD_NUMBER: _ClassVar[int]
+    MAX_MESSAGE_BYTES_FIELD_NUMBER: _ClassVar[int]
+    AUTH_REQUIRED_FIELD_NUMBER: _ClassVar[int]
     protocol_version: str
     server_version: str
     max_sessions: int
     max_envs_per_session: int
     idle_timeout_seconds: float
-    def __init__(self, protocol_version: _Optional[str] = ..., server_version: _Optional[str] = ..., max_sessions: _Optional[int] = ..., max_envs_per_session: _Optional[int] = ..., idle_timeout_seconds: _Optional[float] = ...) -> None: ...
+    open_sessions: int
+    max_message_bytes: int
+    auth_required: bool
+    def __init__(self, protocol_version: _Optional[str] = ..., server_version: _Optional[str] = ..., max_sessions: _Optional[int] = ..., max_envs_per_session: _Optional[int] = ..., idle_timeout_seconds: _Optional[float] = ..., open_sessions: _Optional[int] = ..., max_message_bytes: _Optional[int] = ..., auth_required: _Optional[bool] = ...) -> None: ...
 
 class ListEnvsRequest(_message.Message):
     __slots__ = ()
