@@ -17,6 +17,9 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 step "cargo test"
 cargo test --workspace --locked
 
+step "load test: 64 clients on one server, trajectories checked against each client stepped alone"
+cargo run --locked -q -p pmtg-server --bin pmtg-load -- --clients 1,2,4,64
+
 step "python venv and client"
 PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then

@@ -203,6 +203,8 @@ def run_ppo(env_id: str, controller: str, seed: int, steps: int, target: str, ou
     try:
         model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, tensorboard_log=tensorboard,
                     policy_kwargs={"net_arch": [hidden, hidden], "activation_fn": torch.nn.ReLU}, **hp)
+        eval_seeds = [10_000 + i for i in range(eval_episodes)]
+        untrained = evaluate(model, env_id, target, cfg, eval_seeds)["policy"] if eval_episodes > 0 else None
         logger = CurveLogger(out / "curve.csv", start, quiet)
         model.learn(total_timesteps=steps, callback=logger, tb_log_name=f"{env_id}-{controller}-seed{seed}")
         wall = time.perf_counter() - start
@@ -220,7 +222,8 @@ def run_ppo(env_id: str, controller: str, seed: int, steps: int, target: str, ou
         "first_train_return": logger.rows[0][2] if logger.rows else None,
     }
     if eval_episodes > 0:
-        summary["eval"] = evaluate(model, env_id, target, cfg, [10_000 + i for i in range(eval_episodes)])
+        summary["eval"] = evaluate(model, env_id, target, cfg, eval_seeds)
+        summary["eval"]["untrained_policy"] = untrained
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 

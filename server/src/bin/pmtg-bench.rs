@@ -3,8 +3,8 @@
 //!
 //! `cargo run --release -p pmtg-server --bin pmtg-bench -- [--env ID] [--steps N] [--batch N] [--target ADDR]`
 //!
-//! The minitaur runs the TG-only walk (zero residual, f 2 Hz, alpha 0.4) with
-//! pushes on, so no episode ends early.
+//! The minitaur runs the TG-only walk (zero action: the nominal open-loop
+//! gait) with pushes on, so no episode ends early.
 //! Without `--target` it starts a server in this process on 127.0.0.1:0
 //! (its own runtime, so client and server do not share worker threads).
 
@@ -36,10 +36,7 @@ struct Args {
 fn actions(env: &str, n: usize, rows: usize) -> Vec<Vec<f32>> {
     let mut r = Rng::new(1);
     if env == "minitaur" {
-        let mut walk = [0.0f32; 11];
-        walk[8] = 2.0;
-        walk[9] = 0.4;
-        return vec![walk.repeat(rows)];
+        return vec![[0.0f32; 11].repeat(rows)];
     }
     (0..n).map(|_| (0..rows * 4).map(|_| r.range(-1.0, 1.0) as f32).collect()).collect()
 }
