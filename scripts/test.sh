@@ -20,6 +20,16 @@ cargo test --workspace --locked
 step "load test: 64 clients on one server, trajectories checked against each client stepped alone"
 cargo run --locked -q -p pmtg-server --bin pmtg-load -- --clients 1,2,4,64
 
+# cargo-fuzz on the stable toolchain: RUSTC_BOOTSTRAP lets it pass its -Z
+# flags; without a sanitizer (-s none) libFuzzer still finds panics, which
+# is what a memory-safe target can do wrong. PMTG_SKIP_FUZZ=1 skips it.
+if [ "${PMTG_SKIP_FUZZ:-0}" != "1" ]; then
+  step "fuzz: request decoding and validation for ${PMTG_FUZZ_SECONDS:-60} s"
+  command -v cargo-fuzz >/dev/null || cargo install --locked cargo-fuzz
+  (cd fuzz && RUSTC_BOOTSTRAP=1 cargo fuzz run -s none requests -- \
+    -max_total_time="${PMTG_FUZZ_SECONDS:-60}" -rss_limit_mb=4096 -print_final_stats=1 2>&1 | tail -n 15)
+fi
+
 step "python venv and client"
 PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then

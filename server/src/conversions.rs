@@ -31,7 +31,9 @@ pub(crate) fn status_of(e: EnvError) -> Status {
         EnvError::ShuttingDown => Code::Unavailable,
         EnvError::Internal { .. } => Code::Internal,
     };
-    Status::new(code, e.to_string())
+    let message = e.to_string();
+    tracing::debug!(?code, %message, "call refused");
+    Status::new(code, message)
 }
 
 /// Wrapper so handlers can use `?` on domain results (the orphan rule keeps

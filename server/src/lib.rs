@@ -6,6 +6,7 @@
 
 pub mod client;
 mod conversions;
+pub mod fuzzing;
 mod registry;
 pub mod security;
 mod service;

@@ -25,7 +25,7 @@ pub(crate) struct EnvServiceImpl {
     auth_required: bool,
 }
 
-fn seed_spec(seed: Option<u64>, seeds: Vec<u64>) -> Result<SeedSpec, EnvError> {
+pub(crate) fn seed_spec(seed: Option<u64>, seeds: Vec<u64>) -> Result<SeedSpec, EnvError> {
     match (seed, seeds.is_empty()) {
         (Some(_), false) => Err(EnvError::InvalidArgument {
             field: "seed".into(),

@@ -1,0 +1,170 @@
+//! One fuzz input through request decoding and validation, without a
+//! network: the first byte picks the message (create, describe, step,
+//! reset), the rest is its protobuf encoding. Whatever the bytes, decoding
+//! and the domain either accept the request or refuse it with a client-error
+//! status; a panic, an INTERNAL or UNKNOWN status, an empty message or a
+//! non-finite number in an accepted answer is a bug (the function panics).
+//! Used by the cargo-fuzz target in `fuzz/` and by a seeded smoke test here.
+
+use pmtg_core::{AutoresetMode, Catalog, EnvError, SeedSpec, Session};
+use prost::Message;
+use tonic::Code;
+
+use crate::conversions::{autoreset_from_proto, overrides_from_proto, status_of};
+use crate::proto;
+use crate::service::seed_spec;
+
+fn refused(e: EnvError) {
+    let s = status_of(e);
+    assert!(
+        matches!(s.code(), Code::InvalidArgument | Code::NotFound | Code::FailedPrecondition | Code::ResourceExhausted),
+        "a client error must not be {s:?}"
+    );
+    assert!(!s.message().is_empty(), "status without a message");
+}
+
+fn finite(v: &[f32]) {
+    assert!(v.iter().all(|x| x.is_finite()), "non-finite value in an accepted answer");
+}
+
+/// A two-copy figure-eight session, reset, for step and reset inputs.
+fn session() -> Session {
+    let catalog = Catalog::standard();
+    let kind = catalog.get("figure-eight").expect("hosted");
+    let mut s = Session::new("fuzz", kind.as_ref(), &Default::default(), vec![1, 2], AutoresetMode::NextStep)
+        .expect("default session");
+    s.reset(&SeedSpec::Continue, None).expect("reset");
+    s
+}
+
+/// Runs one input; panics on a bug.
+pub fn one_input(data: &[u8]) {
+    let Some((&which, body)) = data.split_first() else { return };
+    match which % 4 {
+        0 => {
+            let Ok(req) = proto::CreateSessionRequest::decode(body) else { return };
+            let overrides = match overrides_from_proto(req.config) {
+                Ok(o) => o,
+                Err(e) => return refused(e),
+            };
+            let seeds = match seed_spec(req.seed, req.seeds) {
+                Ok(s) => s,
+                Err(e) => return refused(e),
+            };
+            if let Err(e) = autoreset_from_proto(req.autoreset_mode) {
+                return refused(e);
+            }
+            let catalog = Catalog::standard();
+            let kind = match catalog.get(&req.env_id) {
+                Ok(k) => k.clone(),
+                Err(e) => return refused(e),
+            };
+            // Bounded like a server with max_envs_per_session = 4.
+            let n = req.num_envs.clamp(1, 4) as u64;
+            let seeds = match seeds {
+                SeedSpec::Each(v) if v.len() as u64 != n => {
+                    return refused(EnvError::InvalidArgument {
+                        field: "seeds".into(),
+                        reason: format!("{} seeds for {n} envs", v.len()),
+                    });
+                }
+                SeedSpec::Each(v) => v,
+                SeedSpec::Base(b) => (0..n).map(|i| b.wrapping_add(i)).collect(),
+                SeedSpec::Continue => (0..n).collect(),
+            };
+            match Session::new("fuzz", kind.as_ref(), &overrides, seeds, AutoresetMode::NextStep) {
+                Ok(mut s) => {
+                    let out = s.reset(&SeedSpec::Continue, None).expect("a created session resets");
+                    finite(&out.observations);
+                    finite(&out.infos);
+                }
+                Err(e) => refused(e),
+            }
+        }
+        1 => {
+            let Ok(req) = proto::DescribeEnvRequest::decode(body) else { return };
+            let overrides = match overrides_from_proto(req.config) {
+                Ok(o) => o,
+                Err(e) => return refused(e),
+            };
+            let catalog = Catalog::standard();
+            match catalog.get(&req.env_id) {
+                Ok(kind) => {
+                    if let Err(e) = pmtg_core::env::describe(kind.as_ref(), &overrides) {
+                        refused(e);
+                    }
+                }
+                Err(e) => refused(e),
+            }
+        }
+        2 => {
+            let Ok(req) = proto::StepRequest::decode(body) else { return };
+            let mut s = session();
+            let Some(actions) = crate::decode_f32(&req.actions) else {
+                return refused(s.action_shape_error(req.actions.len()));
+            };
+            match s.step(&actions) {
+                Ok(out) => {
+                    finite(&out.observations);
+                    finite(&out.rewards);
+                    finite(&out.infos);
+                }
+                Err(e) => refused(e),
+            }
+        }
+        _ => {
+            let Ok(req) = proto::ResetRequest::decode(body) else { return };
+            let mut s = session();
+            let seeds = match seed_spec(req.seed, req.seeds) {
+                Ok(s) => s,
+                Err(e) => return refused(e),
+            };
+            let mask: Option<Vec<bool>> =
+                (!req.reset_mask.is_empty()).then(|| req.reset_mask.iter().map(|&b| b != 0).collect());
+            match s.reset(&seeds, mask.as_deref()) {
+                Ok(out) => finite(&out.observations),
+                Err(e) => refused(e),
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pmtg_core::rng::Rng;
+
+    /// A stable-toolchain smoke run of the fuzz entry point: valid requests
+    /// with random fields, then random bytes, then bit flips of valid ones.
+    #[test]
+    fn seeded_inputs_never_break_validation() {
+        let mut rng = Rng::new(9);
+        let mut valid = Vec::new();
+        for env_id in ["figure-eight", "minitaur", "nope"] {
+            let mut req = proto::CreateSessionRequest { env_id: env_id.into(), num_envs: 2, ..Default::default() };
+            req.config.insert(
+                "episode_steps".into(),
+                proto::ConfigValue { kind: Some(proto::config_value::Kind::Integer(-3)) },
+            );
+            valid.push([vec![0u8], req.encode_to_vec()].concat());
+        }
+        let step = proto::StepRequest { session_id: "x".into(), actions: crate::encode_f32(&[0.5; 8]) };
+        valid.push([vec![2u8], step.encode_to_vec()].concat());
+        let reset =
+            proto::ResetRequest { session_id: "x".into(), seed: Some(3), seeds: vec![], reset_mask: vec![1, 0] };
+        valid.push([vec![3u8], reset.encode_to_vec()].concat());
+        for v in &valid {
+            one_input(v);
+        }
+        for _ in 0..300 {
+            let len = (rng.range(0.0, 64.0)) as usize;
+            let bytes: Vec<u8> = (0..len).map(|_| rng.range(0.0, 256.0) as u8).collect();
+            one_input(&bytes);
+            let mut flipped = valid[(rng.range(0.0, valid.len() as f64)) as usize].clone();
+            let last = flipped.len() - 1;
+            let i = ((rng.range(1.0, flipped.len() as f64)) as usize).min(last);
+            flipped[i] ^= 1 << (rng.range(0.0, 8.0) as u32);
+            one_input(&flipped);
+        }
+    }
+}
