@@ -165,3 +165,47 @@ async fn a_cancelled_stream_mid_call_frees_its_session() {
     assert!(decode_f32(&pmtg_server::encode_f32(&out.observations)).is_some());
     s.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn shutdown_finishes_the_step_in_flight_refuses_new_sessions_and_exits() {
+    let mut s = TestServer::start(Limits::default()).await;
+    let c = s.client().await;
+    let n = 128;
+    let mut big = c.create("minitaur", &minitaur(&[]), n, &SeedSpec::Base(0), AutoresetMode::NextStep).await.unwrap();
+    big.reset(&SeedSpec::Continue, None).await.unwrap();
+    let actions = vec![0.0f32; n * 11];
+    let t = std::time::Instant::now();
+    big.step(&actions).await.unwrap();
+    let one_step = t.elapsed();
+    // Ten batched steps in flight on the stream; shutdown begins after the first.
+    let mut st = c.stream().await.unwrap();
+    let req = create_request("minitaur", &minitaur(&[]), n, &SeedSpec::Base(0), AutoresetMode::NextStep);
+    let Rs::Create(created) = st.call(Rq::Create(req)).await.unwrap() else { panic!("create") };
+    let id = created.session_id;
+    st.call(Rq::Reset(proto::ResetRequest { session_id: id.clone(), ..Default::default() })).await.unwrap();
+    let stepper = tokio::spawn(async move {
+        let mut done = 0;
+        for _ in 0..10 {
+            let step = proto::StepRequest { session_id: id.clone(), actions: pmtg_server::encode_f32(&actions) };
+            match st.call(Rq::Step(step)).await {
+                Ok(Rs::Step(r)) => {
+                    assert_eq!(r.rewards.len(), n * 4, "a whole answer");
+                    done += 1;
+                }
+                Ok(other) => panic!("{other:?}"),
+                Err(_) => break,
+            }
+        }
+        done
+    });
+    tokio::time::sleep(one_step / 2).await;
+    s.begin_stop();
+    tokio::time::sleep(Duration::from_millis(20)).await;
+    let refused = c.create("figure-eight", &Overrides::new(), 1, &SeedSpec::Base(0), AutoresetMode::NextStep).await;
+    assert_eq!(refused.unwrap_err().code(), tonic::Code::Unavailable, "new sessions are refused");
+    let done = stepper.await.unwrap();
+    assert!(done >= 1, "the step in flight when shutdown began was answered");
+    let t = std::time::Instant::now();
+    s.stop().await; // at most 10 s, or it panics
+    eprintln!("{done} of 10 steps answered after shutdown began; stopped {:?} later", t.elapsed());
+}

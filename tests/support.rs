@@ -49,6 +49,13 @@ impl TestServer {
         Client::connect(&self.addr.to_string()).await.expect("connect")
     }
 
+    /// Signals shutdown without waiting (then [`TestServer::stop`] waits).
+    pub fn begin_stop(&mut self) {
+        if let Some(tx) = self.stop.take() {
+            let _ = tx.send(());
+        }
+    }
+
     /// Stops the server and waits for it.
     pub async fn stop(mut self) {
         if let Some(tx) = self.stop.take() {
