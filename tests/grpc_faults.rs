@@ -209,3 +209,39 @@ async fn shutdown_finishes_the_step_in_flight_refuses_new_sessions_and_exits() {
     s.stop().await; // at most 10 s, or it panics
     eprintln!("{done} of 10 steps answered after shutdown began; stopped {:?} later", t.elapsed());
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_step_past_the_call_timeout_is_deadline_exceeded_and_needs_a_full_reset() {
+    let limit = Duration::from_millis(150);
+    let s = TestServer::start(Limits { call_timeout: Some(limit), ..Limits::default() }).await;
+    let c = s.client().await;
+    // 500 physics steps per control step for 16 robots: far beyond 150 ms.
+    let heavy = minitaur(&[
+        ("physics_dt", Value::Number(0.0002)),
+        ("control_dt", Value::Number(0.1)),
+        ("settle_seconds", Value::Number(0.0)),
+    ]);
+    let n = 16;
+    let mut sess = c.create("minitaur", &heavy, n, &SeedSpec::Base(0), AutoresetMode::NextStep).await.unwrap();
+    let t = std::time::Instant::now();
+    sess.reset(&SeedSpec::Continue, None).await.unwrap();
+    let reset_took = t.elapsed();
+    let a = vec![0.0f32; n * 11];
+    let e = sess.step(&a).await.unwrap_err();
+    assert_eq!(e.code(), tonic::Code::DeadlineExceeded, "{e:?}");
+    assert!(e.message().contains("call timeout of 0.15 s") && e.message().contains("reset"), "{}", e.message());
+    // The step finished in the background: its effect is unknown, so stepping is refused...
+    let e = sess.step(&a).await.unwrap_err();
+    assert_eq!(e.code(), tonic::Code::FailedPrecondition, "{e:?}");
+    assert!(e.message().contains("state is unknown"), "{}", e.message());
+    let mut mask = vec![false; n];
+    mask[0] = true;
+    let e = sess.reset(&SeedSpec::Continue, Some(&mask)).await.unwrap_err();
+    assert_eq!(e.code(), tonic::Code::FailedPrecondition, "a partial reset is not enough");
+    // ...until a full reset, after which the session is as good as new.
+    sess.reset(&SeedSpec::Base(0), None).await.unwrap();
+    let mut twin = c.create("minitaur", &heavy, n, &SeedSpec::Base(0), AutoresetMode::NextStep).await.unwrap();
+    twin.reset(&SeedSpec::Base(0), None).await.unwrap();
+    eprintln!("reset of {n} heavy robots took {reset_took:?} (the limit is {limit:?})");
+    s.stop().await;
+}

@@ -76,6 +76,19 @@ pub enum EnvError {
     TooManyEnvs { requested: usize, limit: usize },
 
     /// The server is shutting down and takes no new work.
+    /// A call ran past the server's call timeout; it may still have been applied.
+    #[error(
+        "session {session}: the call ran longer than the server's call timeout of {limit_seconds} s and may still have been applied; reset the session before stepping it again"
+    )]
+    CallTimeout { session: String, limit_seconds: f64 },
+
+    /// An earlier call on this session was cut off (deadline or cancellation)
+    /// after it had started: its effect is unknown.
+    #[error(
+        "session {session}: an earlier call was cut off by its deadline or cancelled while running, so the state is unknown; reset all envs (a Reset without reset_mask) first"
+    )]
+    StateUnknown { session: String },
+
     #[error("server is shutting down")]
     ShuttingDown,
 

@@ -24,9 +24,11 @@ pub(crate) fn status_of(e: EnvError) -> Status {
         | EnvError::NonFiniteAction { .. }
         | EnvError::ActionOutOfBounds { .. }
         | EnvError::TooManyEnvs { .. } => Code::InvalidArgument,
-        EnvError::NotReset { .. } | EnvError::EpisodeEnded { .. } | EnvError::ProtocolMismatch { .. } => {
-            Code::FailedPrecondition
-        }
+        EnvError::NotReset { .. }
+        | EnvError::EpisodeEnded { .. }
+        | EnvError::ProtocolMismatch { .. }
+        | EnvError::StateUnknown { .. } => Code::FailedPrecondition,
+        EnvError::CallTimeout { .. } => Code::DeadlineExceeded,
         EnvError::TooManySessions { .. } => Code::ResourceExhausted,
         EnvError::ShuttingDown => Code::Unavailable,
         EnvError::Internal { .. } => Code::Internal,

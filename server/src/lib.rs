@@ -128,11 +128,6 @@ pub async fn run(
         let identity = tonic::transport::Identity::from_pem(&tls.cert_pem, &tls.key_pem);
         builder = builder.tls_config(tonic::transport::ServerTlsConfig::new().identity(identity))?;
     }
-    if let Some(t) = limits.call_timeout {
-        // A unary call (or a stream's opening) that runs longer gets DEADLINE_EXCEEDED;
-        // clients may ask for less with grpc-timeout.
-        builder = builder.timeout(t);
-    }
     let result = builder
         .layer(tower::util::MapResponseLayer::new(oversized_is_resource_exhausted))
         .http2_keepalive_interval(Some(Duration::from_secs(30)))

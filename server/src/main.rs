@@ -32,7 +32,8 @@ struct Args {
     /// Largest request or response message in bytes.
     #[arg(long, default_value_t = Limits::default().max_message_bytes)]
     max_message_bytes: usize,
-    /// Seconds a unary call may run on the server (0: no limit).
+    /// Seconds a reset or step may run before DEADLINE_EXCEEDED; the session
+    /// then accepts only a full reset (0: no limit).
     #[arg(long, default_value_t = Limits::default().call_timeout.map_or(0.0, |d| d.as_secs_f64()))]
     call_timeout: f64,
     /// Require `authorization: Bearer <token>` on every pmtg.v1 call, with the

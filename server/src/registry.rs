@@ -31,7 +31,8 @@ pub struct Limits {
     pub idle_timeout: Duration,
     /// Largest request or response message (bytes); larger requests get RESOURCE_EXHAUSTED.
     pub max_message_bytes: usize,
-    /// Longest a unary call may run on the server before DEADLINE_EXCEEDED (`None`: no limit).
+    /// Longest a session call (reset, step) may run on the blocking pool before
+    /// DEADLINE_EXCEEDED; the session then needs a full reset (`None`: no limit).
     pub call_timeout: Option<Duration>,
 }
 
@@ -66,6 +67,32 @@ pub(crate) fn new_session_id(env_id: &str) -> String {
 pub(crate) struct Entry {
     pub(crate) session: Arc<tokio::sync::Mutex<Session>>,
     last_used: Mutex<Instant>,
+    /// An earlier call was cut off while running: a full reset is needed.
+    state_unknown: AtomicBool,
+}
+
+/// What a session call is, for the state-unknown rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum CallKind {
+    /// A reset of every env: clears an unknown state.
+    FullReset,
+    /// Anything else: refused while the state is unknown.
+    Other,
+}
+
+/// Marks the session's state unknown if the awaiting call is dropped
+/// (client deadline, cancellation) while its work runs on the blocking pool.
+struct CutOffGuard<'a> {
+    entry: &'a Entry,
+    armed: bool,
+}
+
+impl Drop for CutOffGuard<'_> {
+    fn drop(&mut self) {
+        if self.armed {
+            self.entry.state_unknown.store(true, Ordering::SeqCst);
+        }
+    }
 }
 
 impl Entry {
@@ -186,7 +213,14 @@ impl Registry {
         if table.len() >= self.limits.max_sessions {
             return Err(EnvError::TooManySessions { open: table.len(), limit: self.limits.max_sessions });
         }
-        table.insert(id.clone(), Arc::new(Entry { session: session.clone(), last_used: Mutex::new(Instant::now()) }));
+        table.insert(
+            id.clone(),
+            Arc::new(Entry {
+                session: session.clone(),
+                last_used: Mutex::new(Instant::now()),
+                state_unknown: AtomicBool::new(false),
+            }),
+        );
         tracing::info!(session = %id, open = table.len(), "session created");
         Ok((id, session))
     }
@@ -219,25 +253,53 @@ impl Registry {
 
     /// Runs `f` on session `id`: in order with the session's other calls, on
     /// the blocking pool, with panics turned into INTERNAL (and the session dropped).
-    pub(crate) async fn with_session<T, F>(&self, id: &str, f: F) -> Result<T, EnvError>
+    ///
+    /// Heavy calls get at most `call_timeout`: past it the caller gets
+    /// DEADLINE_EXCEEDED, and since the work still finishes in the
+    /// background, the session is marked state-unknown (so is it when the
+    /// caller goes away mid-call); then only a full reset is accepted.
+    pub(crate) async fn with_session<T, F>(&self, id: &str, kind: CallKind, f: F) -> Result<T, EnvError>
     where
         T: Send + 'static,
         F: FnOnce(&mut Session) -> Result<T, EnvError> + Send + 'static,
     {
         let entry = self.entry(id)?;
         let mut guard = entry.session.clone().lock_owned().await;
+        if kind != CallKind::FullReset && entry.state_unknown.load(Ordering::SeqCst) {
+            return Err(EnvError::StateUnknown { session: id.to_owned() });
+        }
         let result = if guard.step_cost_hint() <= INLINE_STEP_BUDGET {
             // Cheaper than the hand-off to the blocking pool (~50 us of thread
             // wake-ups here): run on this worker, well inside tokio's budget.
             Ok(std::panic::catch_unwind(AssertUnwindSafe(|| f(&mut guard))))
         } else {
-            tokio::task::spawn_blocking(move || {
+            let mut cut_off = CutOffGuard { entry: &entry, armed: true };
+            let work = tokio::task::spawn_blocking(move || {
                 let mut guard = guard;
                 std::panic::catch_unwind(AssertUnwindSafe(|| f(&mut guard)))
-            })
-            .await
+            });
+            let joined = match self.limits.call_timeout {
+                Some(limit) => match tokio::time::timeout(limit, work).await {
+                    Ok(j) => j,
+                    Err(_) => {
+                        entry.touch();
+                        tracing::warn!(session = %id, ?limit, "session call timed out; its state is now unknown");
+                        // The guard stays armed: the state is unknown.
+                        return Err(EnvError::CallTimeout {
+                            session: id.to_owned(),
+                            limit_seconds: limit.as_secs_f64(),
+                        });
+                    }
+                },
+                None => work.await,
+            };
+            cut_off.armed = false;
+            joined
         };
         entry.touch();
+        if kind == CallKind::FullReset && matches!(result, Ok(Ok(Ok(_)))) {
+            entry.state_unknown.store(false, Ordering::SeqCst);
+        }
         let internal = |message: String| {
             tracing::error!(session = %id, %message, "session call failed; session dropped");
             self.table().remove(id);

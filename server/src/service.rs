@@ -12,7 +12,7 @@ use crate::conversions::{
     overrides_from_proto, spec_to_proto,
 };
 use crate::proto::{self, env_service_server::EnvService};
-use crate::registry::{CreateArgs, Registry};
+use crate::registry::{CallKind, CreateArgs, Registry};
 use pmtg_core::EnvError;
 
 #[derive(Debug, Clone)]
@@ -110,7 +110,8 @@ impl EnvServiceImpl {
         let seeds = seed_spec(req.seed, req.seeds)?;
         let mask: Option<Vec<bool>> =
             (!req.reset_mask.is_empty()).then(|| req.reset_mask.iter().map(|&b| b != 0).collect());
-        let out = self.registry.with_session(&req.session_id, move |s| s.reset(&seeds, mask.as_deref())).await?;
+        let kind = if mask.is_none() { CallKind::FullReset } else { CallKind::Other };
+        let out = self.registry.with_session(&req.session_id, kind, move |s| s.reset(&seeds, mask.as_deref())).await?;
         Ok(proto::ResetResponse { observations: encode_f32(&out.observations), infos: encode_f32(&out.infos) })
     }
 
@@ -118,7 +119,7 @@ impl EnvServiceImpl {
         let bytes = req.actions;
         let out = self
             .registry
-            .with_session(&req.session_id, move |s| {
+            .with_session(&req.session_id, CallKind::Other, move |s| {
                 let actions = crate::decode_f32(&bytes).ok_or_else(|| s.action_shape_error(bytes.len()))?;
                 s.step(&actions)
             })
