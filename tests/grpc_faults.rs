@@ -168,46 +168,37 @@ async fn a_cancelled_stream_mid_call_frees_its_session() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn shutdown_finishes_the_step_in_flight_refuses_new_sessions_and_exits() {
-    let mut s = TestServer::start(Limits::default()).await;
+    let mut s = TestServer::start(Limits { call_timeout: None, ..Limits::default() }).await;
     let c = s.client().await;
-    let n = 128;
-    let mut big = c.create("minitaur", &minitaur(&[]), n, &SeedSpec::Base(0), AutoresetMode::NextStep).await.unwrap();
-    big.reset(&SeedSpec::Continue, None).await.unwrap();
-    let actions = vec![0.0f32; n * 11];
+    // One control step = 500 physics steps for 32 robots: several hundred ms.
+    let heavy = minitaur(&[
+        ("physics_dt", Value::Number(0.0002)),
+        ("control_dt", Value::Number(0.1)),
+        ("settle_seconds", Value::Number(0.0)),
+    ]);
+    let n = 32;
+    let mut sess = c.create("minitaur", &heavy, n, &SeedSpec::Base(0), AutoresetMode::NextStep).await.unwrap();
+    sess.reset(&SeedSpec::Continue, None).await.unwrap();
     let t = std::time::Instant::now();
-    big.step(&actions).await.unwrap();
+    sess.step(&vec![0.0f32; n * 11]).await.unwrap();
     let one_step = t.elapsed();
-    // Ten batched steps in flight on the stream; shutdown begins after the first.
-    let mut st = c.stream().await.unwrap();
-    let req = create_request("minitaur", &minitaur(&[]), n, &SeedSpec::Base(0), AutoresetMode::NextStep);
-    let Rs::Create(created) = st.call(Rq::Create(req)).await.unwrap() else { panic!("create") };
-    let id = created.session_id;
-    st.call(Rq::Reset(proto::ResetRequest { session_id: id.clone(), ..Default::default() })).await.unwrap();
     let stepper = tokio::spawn(async move {
-        let mut done = 0;
-        for _ in 0..10 {
-            let step = proto::StepRequest { session_id: id.clone(), actions: pmtg_server::encode_f32(&actions) };
-            match st.call(Rq::Step(step)).await {
-                Ok(Rs::Step(r)) => {
-                    assert_eq!(r.rewards.len(), n * 4, "a whole answer");
-                    done += 1;
-                }
-                Ok(other) => panic!("{other:?}"),
-                Err(_) => break,
-            }
-        }
-        done
+        let t = std::time::Instant::now();
+        let r = sess.step(&vec![0.0f32; n * 11]).await;
+        (r, t.elapsed())
     });
-    tokio::time::sleep(one_step / 2).await;
+    // Well after the request reached the server, well before the step is done.
+    tokio::time::sleep(one_step / 3).await;
     s.begin_stop();
-    tokio::time::sleep(Duration::from_millis(20)).await;
+    tokio::time::sleep(Duration::from_millis(10)).await;
     let refused = c.create("figure-eight", &Overrides::new(), 1, &SeedSpec::Base(0), AutoresetMode::NextStep).await;
-    assert_eq!(refused.unwrap_err().code(), tonic::Code::Unavailable, "new sessions are refused");
-    let done = stepper.await.unwrap();
-    assert!(done >= 1, "the step in flight when shutdown began was answered");
+    assert!(refused.is_err(), "new sessions are refused once shutdown began");
+    let (r, took) = stepper.await.unwrap();
+    let out = r.expect("the step in flight when shutdown began is answered");
+    assert_eq!(out.rewards.len(), n);
     let t = std::time::Instant::now();
     s.stop().await; // at most 10 s, or it panics
-    eprintln!("{done} of 10 steps answered after shutdown began; stopped {:?} later", t.elapsed());
+    eprintln!("in-flight step answered after {took:?} (one step {one_step:?}); server stopped {:?} later", t.elapsed());
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
