@@ -1,8 +1,8 @@
 """Stable-Baselines3 PPO against a pmtg-server: the paper's figure-eight and
 Minitaur experiments, a plot of the learning curves and a client benchmark.
 
-    python -m pmtg_client.train figure-eight --steps 100000 --seeds 0,1,2 --out runs/ppo-figure-eight
-    python -m pmtg_client.train minitaur --steps 200000 --seeds 0 --out runs/ppo-minitaur
+    python -m pmtg_client.train figure-eight --steps 600000 --seeds 0,1,2 --out runs/ppo-figure-eight
+    python -m pmtg_client.train minitaur --steps 300000 --seeds 0 --out runs/ppo-minitaur
     python -m pmtg_client.train plot runs/ppo-figure-eight --out curves.png
     python -m pmtg_client.train bench --steps 8192
 
@@ -32,10 +32,15 @@ from .server import LocalServer
 
 #: PPO settings per env (SB3 defaults otherwise). Two ReLU layers as the paper.
 PPO_DEFAULTS: dict[str, dict[str, Any]] = {
-    "figure-eight": {"n_steps": 256, "batch_size": 256, "n_epochs": 10, "learning_rate": 3e-4, "gamma": 0.99,
-                     "gae_lambda": 0.95, "ent_coef": 0.0, "hidden": 64},
+    # Tuned on the pmtg controller at 400k steps (seed 0, eval return): SB3's
+    # defaults with 256 steps per env per update and lr 3e-4 reached -47;
+    # 64 steps per update, lr 1e-3 and an initial action std of e^-1 reached -27.
+    "figure-eight": {"n_steps": 64, "batch_size": 256, "n_epochs": 10, "learning_rate": 1e-3, "gamma": 0.99,
+                     "gae_lambda": 0.95, "ent_coef": 0.0, "hidden": 64, "log_std_init": -1.0},
+    # Action std e^-1.5 = 0.22: the residuals are bounded by 0.3 rad, so SB3's
+    # default std of 1 would be mostly clipping noise.
     "minitaur": {"n_steps": 512, "batch_size": 512, "n_epochs": 10, "learning_rate": 3e-4, "gamma": 0.995,
-                 "gae_lambda": 0.95, "ent_coef": 0.0, "hidden": 64},
+                 "gae_lambda": 0.95, "ent_coef": 0.0, "hidden": 64, "log_std_init": -1.5},
 }
 CONTROLLERS = {"figure-eight": ("pmtg", "reactive", "reactive_time"), "minitaur": ("pmtg", "reactive")}
 LABELS = {"pmtg": "PMTG + PPO", "reactive": "Vanilla PPO", "reactive_time": "PPO + time signal"}
@@ -198,15 +203,20 @@ def run_ppo(env_id: str, controller: str, seed: int, steps: int, target: str, ou
     cfg = {"controller": controller, **(config or {})}
     hp = {**PPO_DEFAULTS[env_id], **(ppo or {})}
     hidden = int(hp.pop("hidden"))
+    log_std_init = float(hp.pop("log_std_init"))
     venv = _timed(VecMonitor(make_venv(env_id, num_envs, target, seed, cfg, batched)))
     start = time.perf_counter()
     try:
         model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, tensorboard_log=tensorboard,
-                    policy_kwargs={"net_arch": [hidden, hidden], "activation_fn": torch.nn.ReLU}, **hp)
+                    policy_kwargs={"net_arch": [hidden, hidden], "activation_fn": torch.nn.ReLU,
+                                   "log_std_init": log_std_init}, **hp)
         eval_seeds = [10_000 + i for i in range(eval_episodes)]
         untrained = evaluate(model, env_id, target, cfg, eval_seeds)["policy"] if eval_episodes > 0 else None
         logger = CurveLogger(out / "curve.csv", start, quiet)
+        venv.env_seconds = 0.0
+        learn_start = time.perf_counter()
         model.learn(total_timesteps=steps, callback=logger, tb_log_name=f"{env_id}-{controller}-seed{seed}")
+        learn = time.perf_counter() - learn_start
         wall = time.perf_counter() - start
         env_seconds = venv.env_seconds
     finally:
@@ -215,8 +225,8 @@ def run_ppo(env_id: str, controller: str, seed: int, steps: int, target: str, ou
     summary = {
         "env": env_id, "controller": controller, "seed": seed, "config": cfg, "num_envs": num_envs,
         "batched_session": batched, "env_steps": int(model.num_timesteps), "wall_seconds": wall,
-        "env_steps_per_second": model.num_timesteps / wall, "env_wait_seconds": env_seconds,
-        "env_wait_share": env_seconds / wall, "ppo": {**hp, "hidden": [hidden, hidden], "activation": "relu"},
+        "learn_seconds": learn, "env_steps_per_second": model.num_timesteps / learn, "env_wait_seconds": env_seconds,
+        "env_wait_share": env_seconds / learn, "ppo": {**hp, "hidden": [hidden, hidden], "activation": "relu", "log_std_init": log_std_init},
         "torch_threads": torch.get_num_threads(),
         "final_train_return": logger.rows[-1][2] if logger.rows else None,
         "first_train_return": logger.rows[0][2] if logger.rows else None,
@@ -359,20 +369,24 @@ def bench(args: argparse.Namespace) -> int:
     import torch
 
     torch.set_num_threads(args.torch_threads)
-    results = {}
+    results: dict[str, list[dict[str, Any]]] = {}
     with server_target(args.target) as target, tempfile.TemporaryDirectory() as tmp:
-        for batched in (True, False):
-            name = f"batched session of {args.num_envs}" if batched else f"DummyVecEnv of {args.num_envs} clients"
-            r = run_ppo(args.env, "pmtg", 0, args.steps, target, pathlib.Path(tmp) / name, num_envs=args.num_envs,
-                        eval_episodes=0, batched=batched, quiet=True,
-                        ppo={"n_steps": max(1, args.steps // (2 * args.num_envs)),
-                             "batch_size": max(1, args.steps // 2)})
-            results[name] = r
-            say(f"{args.env}, {name}: {r['env_steps_per_second']:.0f} env steps/s over {r['env_steps']} steps, "
-                f"{100 * r['env_wait_share']:.1f}% of wall time waiting on the server "
-                f"({r['env_wait_seconds']:.2f} of {r['wall_seconds']:.2f} s)")
-    a, b = results.values()
-    say(f"ratio batched / DummyVecEnv: {a['env_steps_per_second'] / b['env_steps_per_second']:.2f}x")
+        ppo = {"n_steps": max(1, args.steps // (2 * args.num_envs)), "batch_size": max(1, args.steps // 2)}
+        # Warm-up (torch's first model and update), not reported.
+        run_ppo(args.env, "pmtg", 0, args.steps // 4, target, pathlib.Path(tmp) / "warm-up",
+                num_envs=args.num_envs, eval_episodes=0, quiet=True, ppo=ppo)
+        # Alternate the two set-ups so drift on a shared machine hits both.
+        for rep in range(args.repeats):
+            for batched in (True, False):
+                name = f"batched session of {args.num_envs}" if batched else f"DummyVecEnv of {args.num_envs} clients"
+                r = run_ppo(args.env, "pmtg", 0, args.steps, target, pathlib.Path(tmp) / f"{name}-{rep}",
+                            num_envs=args.num_envs, eval_episodes=0, batched=batched, quiet=True, ppo=ppo)
+                results.setdefault(name, []).append(r)
+                say(f"{args.env}, {name}: {r['env_steps_per_second']:.0f} env steps/s over {r['env_steps']} steps, "
+                    f"{100 * r['env_wait_share']:.1f}% of PPO's learn time waiting on the server "
+                    f"({r['env_wait_seconds']:.2f} of {r['learn_seconds']:.2f} s)")
+    a, b = ([r["env_steps_per_second"] for r in rs] for rs in results.values())
+    say(f"ratio batched / DummyVecEnv, per repeat: {', '.join(f'{x / y:.2f}x' for x, y in zip(a, b))}")
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps(results, indent=2))
     return 0
@@ -381,7 +395,7 @@ def bench(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m pmtg_client.train", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
-    for env_id, steps in (("figure-eight", 100_000), ("minitaur", 200_000)):
+    for env_id, steps in (("figure-eight", 600_000), ("minitaur", 300_000)):
         e = sub.add_parser(env_id, help=f"PPO on {env_id} for each controller and seed")
         e.add_argument("--controllers", help=f"comma-separated (default {','.join(CONTROLLERS[env_id])})")
         e.add_argument("--seeds", default="0,1,2", help="comma-separated PPO seeds (default 0,1,2)")
@@ -404,6 +418,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     b.add_argument("--num-envs", type=int, default=16)
     b.add_argument("--target")
     b.add_argument("--torch-threads", type=int, default=1)
+    b.add_argument("--repeats", type=int, default=2, help="alternating repeats of the two set-ups (default 2)")
     b.add_argument("--json", help="also write the figures as JSON here")
     args = p.parse_args(argv)
     if args.command == "plot":

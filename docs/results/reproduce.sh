@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# Every run behind docs/results, in the order they were made (about 2 hours
+# on 2 cores). Run from the repository root; runs/ is scratch space.
+#   bash docs/results/reproduce.sh [tg|ars|ppo|figures|all]
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+what=${1:-all}
+cargo build --release --locked -p pmtg-ars -p pmtg-server
+A=./target/release/pmtg-ars
+export PMTG_SERVER_BIN="$PWD/target/release/pmtg-server"
+PY=${PY:-.venv-train/bin/python}   # a venv with ./client-py[train]
+
+if [ "$what" = tg ] || [ "$what" = all ]; then
+  # Open-loop TG pre-optimisation, from the earlier hand-set TG.
+  START="--config tg_swing_center=0 --config tg_extension_amplitude=0.25 --config tg_extension_difference=0 --config tg_swing_fraction=0.25 --config tg_nominal_frequency=2 --config tg_nominal_amplitude=0.4 --config tg_nominal_height=0"
+  $A optimize-tg $START --target-speed 0.4 --generations 25 --episodes 3 --out docs/results/tg-walk
+  $A optimize-tg $START --target-speed 0.8 --generations 25 --episodes 3 --out docs/results/tg-fast
+  $A optimize-tg $START --config gait=bound --config tg_swing_fraction=0.5 --target-speed 0.4 --generations 25 --episodes 3 --out docs/results/tg-bound
+fi
+
+if [ "$what" = ars ] || [ "$what" = all ]; then
+  # ARS, 8 directions, 1,000-rollout budget; the walk TG is the env default.
+  for s in 1 2 3; do $A train --seed $s --out runs/walk-pmtg-seed$s; done
+  $A train --seed 1 --config controller=reactive --out runs/walk-vanilla-seed1
+  $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --out runs/fast-pmtg-seed1
+  $A train --seed 1 --config-file docs/results/tg-bound/tg.toml --out runs/bound-pmtg-seed1
+fi
+
+if [ "$what" = ppo ] || [ "$what" = all ]; then
+  $PY -m pmtg_client.train figure-eight --steps 600000 --seeds 0,1,2 --out runs/ppo-figure-eight --quiet
+  $PY -m pmtg_client.train minitaur --steps 300000 --seeds 0 --out runs/ppo-minitaur --quiet
+fi
+
+if [ "$what" = figures ] || [ "$what" = all ]; then
+  R=docs/results
+  python3 $R/summarize.py runs/walk-pmtg-seed{1,2,3} runs/walk-vanilla-seed1 runs/fast-pmtg-seed1 runs/bound-pmtg-seed1 > $R/summary.txt
+  for r in walk-pmtg-seed1 walk-pmtg-seed2 walk-pmtg-seed3 walk-vanilla-seed1 fast-pmtg-seed1 bound-pmtg-seed1; do
+    cp runs/$r/curve.csv $R/minitaur-$r.csv
+  done
+  cp runs/walk-pmtg-seed1/policy.json $R/minitaur-walk-pmtg.policy.json
+  cp runs/walk-vanilla-seed1/policy.json $R/minitaur-walk-vanilla.policy.json
+  cp runs/fast-pmtg-seed1/policy.json $R/minitaur-fast-pmtg.policy.json
+  cp runs/bound-pmtg-seed1/policy.json $R/minitaur-bound-pmtg.policy.json
+  $A plot --title "Minitaur slow walk (ARS, linear policy, 8 directions)" \
+    --series "PMTG=runs/walk-pmtg-seed1,runs/walk-pmtg-seed2,runs/walk-pmtg-seed3" \
+    --series "vanilla=runs/walk-vanilla-seed1" --out $R/minitaur-walk-curves.png
+  $A plot --title "Minitaur slow walk: evaluation speed error (m/s)" --column eval_speed_error \
+    --series "PMTG=runs/walk-pmtg-seed1,runs/walk-pmtg-seed2,runs/walk-pmtg-seed3" \
+    --series "vanilla=runs/walk-vanilla-seed1" --out $R/minitaur-walk-speed-error.png
+  $A plot --title "Minitaur fast walk (0.8 m/s) and bound (ARS, PMTG)" \
+    --series "fast walk=runs/fast-pmtg-seed1" --series "bound=runs/bound-pmtg-seed1" --out $R/minitaur-fast-bound-curves.png
+  for p in walk-pmtg walk-vanilla fast-pmtg bound-pmtg; do
+    $A eval --policy $R/minitaur-$p.policy.json --gif-every 10 --out runs/eval-$p
+    for f in speed.png tg_params.png swing.png summary.json episode.gif; do
+      [ -f runs/eval-$p/$f ] && cp runs/eval-$p/$f $R/minitaur-$p-${f/./.}
+    done
+  done
+  # Robustness: the final slow-walk policies on five more pushed episodes.
+  for p in walk-pmtg walk-vanilla; do
+    for seed in 1 2 3 4 5; do
+      $A eval --policy $R/minitaur-$p.policy.json --seed $seed --out runs/eval-$p-seed$seed 2>&1 | tail -1
+    done
+  done
+  mkdir -p $R/ppo-figure-eight $R/ppo-minitaur
+  for d in runs/ppo-figure-eight/*/ runs/ppo-minitaur/*/; do
+    dest=$R/$(basename "$(dirname "$d")")/$(basename "$d")
+    mkdir -p "$dest"; cp "$d"/curve.csv "$d"/summary.json "$dest"/
+  done
+  cp runs/ppo-figure-eight/summary.md $R/ppo-figure-eight/summary.md
+  cp runs/ppo-minitaur/summary.md $R/ppo-minitaur/summary.md
+  $PY -m pmtg_client.train plot runs/ppo-figure-eight --out $R/ppo-figure-eight-curves.png \
+    --title "2D synthetic control problem: PPO learning curves (median, min-max over 3 seeds)"
+  $PY -m pmtg_client.train plot runs/ppo-minitaur --out $R/ppo-minitaur-curves.png \
+    --title "Minitaur slow walk: PPO learning curves"
+fi
