@@ -292,11 +292,17 @@ fn train(a: TrainArgs) -> Result<(), String> {
     );
     bar.set_position(state.rollouts as u64);
     let tty = std::io::stderr().is_terminal();
+    let done_here_start = (state.rollouts, state.curve.last().map_or(0, |r| r.control_steps));
     let start = Instant::now();
     let wall0 = state.curve.last().map_or(0.0, |r| r.wall_seconds);
     let mut done_here = 0;
     while !state.finished() && a.stop_after.is_none_or(|n| done_here < n) {
-        let row = state.iterate(backend.as_mut(), wall0 + start.elapsed().as_secs_f64())?;
+        let mut row = state.iterate(backend.as_mut(), wall0 + start.elapsed().as_secs_f64())?;
+        // The wall time at the end of the iteration (iterate got its start).
+        row.wall_seconds = wall0 + start.elapsed().as_secs_f64();
+        if let Some(last) = state.curve.last_mut() {
+            last.wall_seconds = row.wall_seconds;
+        }
         save(&a.out, &state)?;
         done_here += 1;
         let best = state.curve.iter().map(|r| r.eval.ret).fold(f64::NEG_INFINITY, f64::max);
@@ -311,11 +317,15 @@ fn train(a: TrainArgs) -> Result<(), String> {
     }
     bar.finish_and_clear();
     let last = state.curve.last();
+    let secs = start.elapsed().as_secs_f64();
+    let (r0, s0) = (done_here_start.0, done_here_start.1);
+    let steps = last.map_or(0, |r| r.control_steps) - s0;
     say(&format!(
-        "done: {} iterations, {} rollouts in {:.1} s this run; {}; wrote {}",
+        "done: {} iterations, {} rollouts in {secs:.1} s this run ({:.2} rollouts/s, {:.0} control steps/s of training rollouts); {}; wrote {}",
         state.iteration,
         state.rollouts,
-        start.elapsed().as_secs_f64(),
+        (state.rollouts - r0) as f64 / secs,
+        steps as f64 / secs,
         last.map_or("no evaluation".into(), |r| fmt_eval(&r.eval)),
         a.out.join("policy.json").display()
     ));

@@ -111,6 +111,9 @@ pub struct CurveRow {
     pub rollouts: usize,
     /// Wall seconds of training so far.
     pub wall_seconds: f64,
+    /// Control steps of the training rollouts so far (evaluations not counted).
+    #[serde(default)]
+    pub control_steps: usize,
     /// Mean return of this iteration's `2N` rollouts.
     pub mean_return: f64,
     /// Best return among them.
@@ -223,10 +226,12 @@ impl TrainState {
         self.rollouts += jobs.len();
         let returns: Vec<f64> = results.iter().map(|r| r.ret).collect();
         let eval = self.evaluate(backend, h.eval_seed)?;
+        let before = self.curve.last().map_or(0, |r| r.control_steps);
         let row = CurveRow {
             iteration: self.iteration,
             rollouts: self.rollouts,
             wall_seconds,
+            control_steps: before + results.iter().map(|r| r.steps).sum::<usize>(),
             mean_return: returns.iter().sum::<f64>() / returns.len() as f64,
             max_return: returns.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             eval,
@@ -238,12 +243,12 @@ impl TrainState {
     /// The learning curve as CSV.
     pub fn curve_csv(&self) -> String {
         let mut s = String::from(
-            "iteration,rollouts,wall_seconds,mean_return,max_return,eval_return,eval_steps,eval_fell,eval_speed_error\n",
+            "iteration,rollouts,wall_seconds,mean_return,max_return,eval_return,eval_steps,eval_fell,eval_speed_error,control_steps\n",
         );
         for r in &self.curve {
             let err = r.eval.mean_abs_speed_error.map(|e| format!("{e:.6}")).unwrap_or_default();
             s += &format!(
-                "{},{},{:.3},{:.6},{:.6},{:.6},{},{},{err}\n",
+                "{},{},{:.3},{:.6},{:.6},{:.6},{},{},{err},{}\n",
                 r.iteration,
                 r.rollouts,
                 r.wall_seconds,
@@ -251,7 +256,8 @@ impl TrainState {
                 r.max_return,
                 r.eval.ret,
                 r.eval.steps,
-                u8::from(r.eval.fell)
+                u8::from(r.eval.fell),
+                r.control_steps
             );
         }
         s
