@@ -28,7 +28,7 @@ fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
   $PY -m pmtg_client.train figure-eight --steps 600000 --seeds 0,1,2 --out runs/ppo-figure-eight --quiet
-  $PY -m pmtg_client.train minitaur --steps 300000 --seeds 0 --out runs/ppo-minitaur --quiet
+  $PY -m pmtg_client.train minitaur --steps 1000000 --seeds 0 --out runs/ppo-minitaur --quiet
 fi
 
 if [ "$what" = figures ] || [ "$what" = all ]; then
@@ -69,7 +69,8 @@ if [ "$what" = figures ] || [ "$what" = all ]; then
   cp runs/ppo-figure-eight/summary.md $R/ppo-figure-eight/summary.md
   cp runs/ppo-minitaur/summary.md $R/ppo-minitaur/summary.md
   $PY -m pmtg_client.train plot runs/ppo-figure-eight --out $R/ppo-figure-eight-curves.png \
-    --title "2D synthetic control problem: PPO learning curves (median, min-max over 3 seeds)"
+    --title "Figure-eight: PPO learning curves (median, min-max, 3 seeds)"
+  $PY $R/stochastic_eval.py runs/ppo-minitaur $R/ppo-minitaur/stochastic-eval.json
   $PY -m pmtg_client.train plot runs/ppo-minitaur --out $R/ppo-minitaur-curves.png \
-    --title "Minitaur slow walk: PPO learning curves"
+    --title "Minitaur slow walk: PPO learning curves (seed 0)"
 fi
