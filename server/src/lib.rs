@@ -51,6 +51,26 @@ impl Default for ServerConfig {
     }
 }
 
+/// A server on 127.0.0.1:0 in `rt` (for benchmarks and load tests that
+/// measure the server in their own process); it stops when the returned
+/// sender is dropped or sent to.
+pub fn spawn_local(
+    rt: &tokio::runtime::Runtime,
+    config: ServerConfig,
+) -> std::io::Result<(std::net::SocketAddr, tokio::sync::oneshot::Sender<()>)> {
+    let listener = rt.block_on(TcpListener::bind("127.0.0.1:0"))?;
+    let addr = listener.local_addr()?;
+    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+    rt.spawn(run(
+        listener,
+        async {
+            let _ = rx.await;
+        },
+        config,
+    ));
+    Ok((addr, tx))
+}
+
 /// tonic reports a request over the decoding limit as OUT_OF_RANGE; gRPC's
 /// convention (and this API's contract) is RESOURCE_EXHAUSTED. Rewrites the
 /// status of those trailers-only responses and leaves every other one alone.

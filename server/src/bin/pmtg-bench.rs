@@ -143,17 +143,8 @@ fn main() {
     let (target, _stop) = match &args.target {
         Some(t) => (t.clone(), None),
         None => {
-            let listener = server_rt.block_on(tokio::net::TcpListener::bind("127.0.0.1:0")).expect("bind");
-            let addr = listener.local_addr().expect("addr");
-            let (tx, rx) = tokio::sync::oneshot::channel::<()>();
-            server_rt.spawn(pmtg_server::run(
-                listener,
-                async {
-                    let _ = rx.await;
-                },
-                ServerConfig::default(),
-            ));
-            (addr.to_string(), Some(tx))
+            let (addr, stop) = pmtg_server::spawn_local(&server_rt, ServerConfig::default()).expect("bind 127.0.0.1:0");
+            (addr.to_string(), Some(stop))
         }
     };
     let client_rt = tokio::runtime::Builder::new_current_thread().enable_all().build().expect("rt");
