@@ -17,6 +17,16 @@ fn minitaur(pairs: &[(&str, Value)]) -> Overrides {
     o
 }
 
+/// 500 physics steps per control step and no settling: each step of a
+/// batch of a few dozen robots takes hundreds of milliseconds.
+fn heavy_minitaur() -> Overrides {
+    minitaur(&[
+        ("physics_dt", Value::Number(0.0002)),
+        ("control_dt", Value::Number(0.1)),
+        ("settle_seconds", Value::Number(0.0)),
+    ])
+}
+
 async fn open_sessions(c: &Client) -> u32 {
     c.raw().get_server_info(proto::GetServerInfoRequest {}).await.unwrap().into_inner().open_sessions
 }
@@ -171,11 +181,7 @@ async fn shutdown_finishes_the_step_in_flight_refuses_new_sessions_and_exits() {
     let mut s = TestServer::start(Limits { call_timeout: None, ..Limits::default() }).await;
     let c = s.client().await;
     // One control step = 500 physics steps for 32 robots: several hundred ms.
-    let heavy = minitaur(&[
-        ("physics_dt", Value::Number(0.0002)),
-        ("control_dt", Value::Number(0.1)),
-        ("settle_seconds", Value::Number(0.0)),
-    ]);
+    let heavy = heavy_minitaur();
     let n = 32;
     let mut sess = c.create("minitaur", &heavy, n, &SeedSpec::Base(0), AutoresetMode::NextStep).await.unwrap();
     sess.reset(&SeedSpec::Continue, None).await.unwrap();
@@ -207,11 +213,7 @@ async fn a_step_past_the_call_timeout_is_deadline_exceeded_and_needs_a_full_rese
     let s = TestServer::start(Limits { call_timeout: Some(limit), ..Limits::default() }).await;
     let c = s.client().await;
     // 500 physics steps per control step for 16 robots: far beyond 150 ms.
-    let heavy = minitaur(&[
-        ("physics_dt", Value::Number(0.0002)),
-        ("control_dt", Value::Number(0.1)),
-        ("settle_seconds", Value::Number(0.0)),
-    ]);
+    let heavy = heavy_minitaur();
     let n = 16;
     let mut sess = c.create("minitaur", &heavy, n, &SeedSpec::Base(0), AutoresetMode::NextStep).await.unwrap();
     let t = std::time::Instant::now();

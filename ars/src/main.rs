@@ -198,6 +198,12 @@ struct FileConfig {
     env: Option<std::collections::BTreeMap<String, Value>>,
 }
 
+/// A `--config-file`: TOML with optional `[hyper]` and `[env]` tables.
+fn read_file_config(p: &Path) -> Result<FileConfig, String> {
+    let text = std::fs::read_to_string(p).map_err(|e| format!("--config-file {}: {e}", p.display()))?;
+    toml::from_str(&text).map_err(|e| format!("--config-file {}: {e}", p.display()))
+}
+
 fn backend(targets: &[String], env: &str, overrides: &Overrides) -> Result<Box<dyn Backend>, String> {
     Ok(if targets.is_empty() {
         Box::new(InProcess::new(env, overrides)?)
@@ -252,11 +258,8 @@ fn train(a: TrainArgs) -> Result<(), String> {
         if state_path.exists() {
             return Err(format!("{} already holds a run: pass --resume, or choose another --out", a.out.display()));
         }
-        let file: FileConfig = match &a.config_file {
-            Some(p) => {
-                let text = std::fs::read_to_string(p).map_err(|e| format!("--config-file {}: {e}", p.display()))?;
-                toml::from_str(&text).map_err(|e| format!("--config-file {}: {e}", p.display()))?
-            }
+        let file = match &a.config_file {
+            Some(p) => read_file_config(p)?,
             None => FileConfig::default(),
         };
         let mut hyper = file.hyper.unwrap_or_default();
@@ -402,23 +405,10 @@ fn eval(a: EvalArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn value_text(v: &Value) -> String {
-    match v {
-        Value::Number(x) => x.to_string(),
-        Value::Integer(i) => i.to_string(),
-        Value::Flag(b) => b.to_string(),
-        Value::Text(t) => t.clone(),
-    }
-}
-
 fn optimize_tg(a: OptimizeTgArgs) -> Result<(), String> {
     use pmtg_ars::tgopt::{DIMS, Search};
     let mut base: Overrides = match &a.config_file {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| format!("--config-file {}: {e}", p.display()))?;
-            let f: FileConfig = toml::from_str(&text).map_err(|e| format!("--config-file {}: {e}", p.display()))?;
-            f.env.unwrap_or_default()
-        }
+        Some(p) => read_file_config(p)?.env.unwrap_or_default(),
         None => Overrides::new(),
     };
     parse_overrides(&a.config, &mut base)?;
@@ -442,7 +432,7 @@ fn optimize_tg(a: OptimizeTgArgs) -> Result<(), String> {
     };
     let catalog = pmtg_core::Catalog::standard();
     let kind = catalog.get("minitaur").map_err(|e| e.to_string())?.clone();
-    search.validate(kind.as_ref())?;
+    let resolved = search.validate(kind.as_ref())?;
     std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
     let keys: Vec<&str> = search.dims.iter().map(|d| d.key).collect();
     say(&format!(
@@ -450,7 +440,7 @@ fn optimize_tg(a: OptimizeTgArgs) -> Result<(), String> {
         a.generations,
         a.population,
         a.episodes,
-        search.base.get("episode_seconds").map_or("?".into(), value_text),
+        resolved.number("episode_seconds"),
         a.target_speed.map(|v| format!(" at target speed {v} m/s")).unwrap_or_default(),
         keys.join(", ")
     ));

@@ -59,18 +59,11 @@ pub fn one_input(data: &[u8]) {
                 Ok(k) => k.clone(),
                 Err(e) => return refused(e),
             };
-            // Bounded like a server with max_envs_per_session = 4.
-            let n = req.num_envs.clamp(1, 4) as u64;
-            let seeds = match seeds {
-                SeedSpec::Each(v) if v.len() as u64 != n => {
-                    return refused(EnvError::InvalidArgument {
-                        field: "seeds".into(),
-                        reason: format!("{} seeds for {n} envs", v.len()),
-                    });
-                }
-                SeedSpec::Each(v) => v,
-                SeedSpec::Base(b) => (0..n).map(|i| b.wrapping_add(i)).collect(),
-                SeedSpec::Continue => (0..n).collect(),
+            // Bounded like a server with max_envs_per_session = 4; seeds as the registry resolves them.
+            let n = req.num_envs.clamp(1, 4) as usize;
+            let seeds = match seeds.per_env("seeds", n) {
+                Ok(s) => s.unwrap_or_else(|| (0..n as u64).collect()),
+                Err(e) => return refused(e),
             };
             match Session::new("fuzz", kind.as_ref(), &overrides, seeds, AutoresetMode::NextStep) {
                 Ok(mut s) => {

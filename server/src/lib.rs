@@ -51,13 +51,18 @@ impl Default for ServerConfig {
     }
 }
 
-/// A server on 127.0.0.1:0 in `rt` (for benchmarks and load tests that
-/// measure the server in their own process); it stops when the returned
-/// sender is dropped or sent to.
-pub fn spawn_local(
+/// `target`, or else a server with `config` on 127.0.0.1:0 in `rt` (for
+/// benchmarks and load tests that measure the server in their own process).
+/// Returns the address to connect to and, for the local server, the sender
+/// that stops it (it also stops when the sender is dropped).
+pub fn target_or_local(
     rt: &tokio::runtime::Runtime,
+    target: Option<&str>,
     config: ServerConfig,
-) -> std::io::Result<(std::net::SocketAddr, tokio::sync::oneshot::Sender<()>)> {
+) -> std::io::Result<(String, Option<tokio::sync::oneshot::Sender<()>>)> {
+    if let Some(t) = target {
+        return Ok((t.to_owned(), None));
+    }
     let listener = rt.block_on(TcpListener::bind("127.0.0.1:0"))?;
     let addr = listener.local_addr()?;
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();
@@ -68,7 +73,7 @@ pub fn spawn_local(
         },
         config,
     ));
-    Ok((addr, tx))
+    Ok((addr.to_string(), Some(tx)))
 }
 
 /// tonic reports a request over the decoding limit as OUT_OF_RANGE; gRPC's
@@ -98,8 +103,8 @@ pub async fn run(
     if let Some(t) = &config.auth_token {
         security::validate_token(t)?;
     }
-    let limits = config.limits.clone();
     let registry = Arc::new(Registry::new(config.catalog, config.limits));
+    let limits = registry.limits();
     let reaper = registry.clone().spawn_reaper();
 
     let (health_reporter, health_service) = tonic_health::server::health_reporter();

@@ -48,19 +48,17 @@ impl Default for Limits {
     }
 }
 
-/// 64 bits from the operating system's CSPRNG.
-pub(crate) fn os_random_u64() -> u64 {
-    let mut b = [0u8; 8];
+/// `N` bytes from the operating system's CSPRNG.
+fn os_random<const N: usize>() -> [u8; N] {
+    let mut b = [0u8; N];
     getrandom::fill(&mut b).expect("the OS random source is available");
-    u64::from_le_bytes(b)
+    b
 }
 
 /// A session id: the env id and 128 bits from the OS CSPRNG (unguessable,
 /// so one client cannot step another's session by guessing its id).
 pub(crate) fn new_session_id(env_id: &str) -> String {
-    let mut b = [0u8; 16];
-    getrandom::fill(&mut b).expect("the OS random source is available");
-    format!("{env_id}-{:032x}", u128::from_le_bytes(b))
+    format!("{env_id}-{:032x}", u128::from_le_bytes(os_random()))
 }
 
 #[derive(Debug)]
@@ -194,7 +192,7 @@ impl Registry {
         let seeds = match args.seeds.per_env("seeds", args.num_envs)? {
             Some(s) => s,
             None => {
-                let base = os_random_u64();
+                let base = u64::from_le_bytes(os_random());
                 (0..args.num_envs as u64).map(|i| base.wrapping_add(i)).collect()
             }
         };

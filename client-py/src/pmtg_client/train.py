@@ -99,7 +99,6 @@ def make_venv(env_id: str, num_envs: int, target: str, seed: int, config: dict[s
     if batched:
         venv = pmtg_client.make_sb3_vec_env(env_id, num_envs, target=target, **config)
     else:
-        from stable_baselines3.common.monitor import Monitor  # noqa: F401  (SB3 wraps single envs itself)
         from stable_baselines3.common.vec_env import DummyVecEnv
 
         venv = DummyVecEnv([lambda: pmtg_client.make(env_id, target=target, **config) for _ in range(num_envs)])
@@ -107,47 +106,46 @@ def make_venv(env_id: str, num_envs: int, target: str, seed: int, config: dict[s
     return venv
 
 
-class CurveLogger:
-    """SB3 callback: one CSV row per rollout with the mean return of the
-    episodes that ended in it (from VecMonitor's `info["episode"]`)."""
+def curve_logger(path: pathlib.Path, start: float, quiet: bool) -> Any:
+    """An SB3 callback: one CSV row per rollout with the mean return of the
+    episodes that ended in it (from VecMonitor's `info["episode"]`). Built
+    here so that importing this module does not import SB3."""
+    from stable_baselines3.common.callbacks import BaseCallback
 
-    def __new__(cls, *args: Any, **kwargs: Any):
-        from stable_baselines3.common.callbacks import BaseCallback
+    class _Logger(BaseCallback):
+        def __init__(self, path: pathlib.Path, start: float, quiet: bool):
+            super().__init__()
+            self.path, self.start, self.quiet = path, start, quiet
+            self.returns: list[float] = []
+            self.rows: list[tuple[int, float, float, int]] = []
+            self.file = path.open("w", newline="")
+            self.writer = csv.writer(self.file)
+            self.writer.writerow(["env_steps", "wall_seconds", "mean_episode_return", "episodes"])
 
-        class _Logger(BaseCallback):
-            def __init__(self, path: pathlib.Path, start: float, quiet: bool):
-                super().__init__()
-                self.path, self.start, self.quiet = path, start, quiet
-                self.returns: list[float] = []
-                self.rows: list[tuple[int, float, float, int]] = []
-                self.file = path.open("w", newline="")
-                self.writer = csv.writer(self.file)
-                self.writer.writerow(["env_steps", "wall_seconds", "mean_episode_return", "episodes"])
+        def _on_step(self) -> bool:
+            for info in self.locals.get("infos", []):
+                ep = info.get("episode")
+                if ep is not None:
+                    self.returns.append(float(ep["r"]))
+            return True
 
-            def _on_step(self) -> bool:
-                for info in self.locals.get("infos", []):
-                    ep = info.get("episode")
-                    if ep is not None:
-                        self.returns.append(float(ep["r"]))
-                return True
+        def _on_rollout_end(self) -> None:
+            if not self.returns:
+                return
+            row = (self.num_timesteps, time.perf_counter() - self.start, float(np.mean(self.returns)),
+                   len(self.returns))
+            self.rows.append(row)
+            self.writer.writerow([row[0], f"{row[1]:.2f}", f"{row[2]:.6g}", row[3]])
+            self.file.flush()
+            if not self.quiet:
+                say(f"  {row[0]:>8} steps  {row[1]:7.1f} s  mean episode return {row[2]:10.3f}  "
+                    f"({row[3]} episodes)")
+            self.returns = []
 
-            def _on_rollout_end(self) -> None:
-                if not self.returns:
-                    return
-                row = (self.num_timesteps, time.perf_counter() - self.start, float(np.mean(self.returns)),
-                       len(self.returns))
-                self.rows.append(row)
-                self.writer.writerow([row[0], f"{row[1]:.2f}", f"{row[2]:.6g}", row[3]])
-                self.file.flush()
-                if not self.quiet:
-                    say(f"  {row[0]:>8} steps  {row[1]:7.1f} s  mean episode return {row[2]:10.3f}  "
-                        f"({row[3]} episodes)")
-                self.returns = []
+        def _on_training_end(self) -> None:
+            self.file.close()
 
-            def _on_training_end(self) -> None:
-                self.file.close()
-
-        return _Logger(*args, **kwargs)
+    return _Logger(path, start, quiet)
 
 
 def evaluate(model: Any, env_id: str, target: str, config: dict[str, Any], seeds: Sequence[int]) -> dict[str, Any]:
@@ -212,7 +210,7 @@ def run_ppo(env_id: str, controller: str, seed: int, steps: int, target: str, ou
                                    "log_std_init": log_std_init}, **hp)
         eval_seeds = [10_000 + i for i in range(eval_episodes)]
         untrained = evaluate(model, env_id, target, cfg, eval_seeds)["policy"] if eval_episodes > 0 else None
-        logger = CurveLogger(out / "curve.csv", start, quiet)
+        logger = curve_logger(out / "curve.csv", start, quiet)
         venv.env_seconds = 0.0
         learn_start = time.perf_counter()
         model.learn(total_timesteps=steps, callback=logger, tb_log_name=f"{env_id}-{controller}-seed{seed}")

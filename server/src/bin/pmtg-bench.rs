@@ -140,13 +140,8 @@ fn main() {
     report("in-process batch", args.batch, &in_process(env, batch_steps, args.batch));
 
     let server_rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("rt");
-    let (target, _stop) = match &args.target {
-        Some(t) => (t.clone(), None),
-        None => {
-            let (addr, stop) = pmtg_server::spawn_local(&server_rt, ServerConfig::default()).expect("bind 127.0.0.1:0");
-            (addr.to_string(), Some(stop))
-        }
-    };
+    let (target, _stop) = pmtg_server::target_or_local(&server_rt, args.target.as_deref(), ServerConfig::default())
+        .expect("bind 127.0.0.1:0");
     let client_rt = tokio::runtime::Builder::new_current_thread().enable_all().build().expect("rt");
     client_rt.block_on(async {
         let client = Client::connect(&target).await.expect("connect");

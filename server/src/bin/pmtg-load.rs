@@ -255,13 +255,8 @@ fn main() -> std::process::ExitCode {
     println!("reference trajectories of {kmax} clients stepped alone: {:.1} s", t.elapsed().as_secs_f64());
 
     let server_rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("rt");
-    let (target, _stop) = match &args.target {
-        Some(t) => (t.clone(), None),
-        None => {
-            let (addr, stop) = pmtg_server::spawn_local(&server_rt, ServerConfig::default()).expect("bind 127.0.0.1:0");
-            (addr.to_string(), Some(stop))
-        }
-    };
+    let (target, _stop) = pmtg_server::target_or_local(&server_rt, args.target.as_deref(), ServerConfig::default())
+        .expect("bind 127.0.0.1:0");
     let client_rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("rt");
     let mut failed = false;
     client_rt.block_on(async {
