@@ -46,6 +46,23 @@ for transport in native grpcio; do
   (cd client-py && PMTG_TRANSPORT=$transport ../.venv/bin/python -m pytest -q -p no:cacheprovider)
 done
 
+# The cross-simulator suite: this project's Minitaur against the reference,
+# pybullet 3.2.7's MinitaurGymEnv, in its own venv (.venv-ref; the client
+# never depends on pybullet). About 1.5 min plus a 100 MB wheel on a fresh
+# machine. PMTG_SKIP_REFERENCE=1 skips it.
+if [ "${PMTG_SKIP_REFERENCE:-0}" != "1" ]; then
+  step "python venv with the reference simulator (pybullet 3.2.7)"
+  if [ ! -x .venv-ref/bin/python ]; then
+    "$PY" -m venv .venv-ref
+  fi
+  .venv-ref/bin/python -m pip install --quiet --upgrade pip
+  .venv-ref/bin/python -m pip install --quiet -r reference/requirements.txt
+  cargo build --locked -p pmtg-fidelity
+  step "pytest (reference/: the cross-simulator suite, about 1.5 min)"
+  (cd reference && PMTG_FIDELITY_BIN="$PWD/../target/debug/pmtg-fidelity" \
+    ../.venv-ref/bin/python -m pytest -q -p no:cacheprovider -rxX tests)
+fi
+
 # Stable-Baselines3 (torch) lives in its own venv so that the client's own
 # tests above prove they need no torch. PMTG_SKIP_SB3=1 skips this part.
 if [ "${PMTG_SKIP_SB3:-0}" != "1" ]; then

@@ -85,7 +85,9 @@ async fn a_physics_blow_up_ends_that_episode_with_a_flag_and_no_nan() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sessions_of_vanished_clients_are_freed_and_memory_does_not_grow() {
-    let s = TestServer::start(Limits { idle_timeout: Duration::from_millis(1500), ..Limits::default() }).await;
+    // The idle timeout must outlast setting up the 8 sessions (32 robots
+    // built and settled, in a debug build, on a busy machine).
+    let s = TestServer::start(Limits { idle_timeout: Duration::from_millis(3000), ..Limits::default() }).await;
     let observer = s.client().await;
     let base = open_sessions(&observer).await;
     let target = s.addr.to_string();

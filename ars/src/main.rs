@@ -159,6 +159,13 @@ struct EvalArgs {
     /// Minitaur animation: one GIF frame every this many control steps.
     #[arg(long, default_value_t = 5)]
     gif_every: usize,
+    /// Write summary.json and trace.csv only (no figures, no animation).
+    #[arg(long)]
+    summary_only: bool,
+    /// Extra config override `KEY=VALUE` for the episode (repeatable), e.g.
+    /// a model option; the policy's own config otherwise.
+    #[arg(long = "config", value_name = "KEY=VALUE")]
+    config: Vec<String>,
 }
 
 fn parse_output(s: &str) -> Result<Output, String> {
@@ -342,7 +349,8 @@ fn eval(a: EvalArgs) -> Result<(), String> {
         overrides.insert("pushes".into(), Value::Flag(on));
     }
     // Body poses for the animation (info only: the policy's specs do not change).
-    let animate = p.env == "minitaur";
+    parse_overrides(&a.config, &mut overrides)?;
+    let animate = p.env == "minitaur" && !a.summary_only;
     if animate {
         overrides.insert("info_body_poses".into(), Value::Flag(true));
     }
@@ -366,6 +374,11 @@ fn eval(a: EvalArgs) -> Result<(), String> {
     let col = |k: &str| {
         keys.iter().position(|x| x == k).map(|i| rows.iter().map(|row| f64::from(row[i])).collect::<Vec<f64>>())
     };
+    if a.summary_only {
+        let summary = serde_json::to_string_pretty(&e).map_err(|e| e.to_string())?;
+        write_atomic(&a.out.join("summary.json"), summary.as_bytes())?;
+        return Ok(());
+    }
     let dt = b.spec().control_dt;
     let t: Vec<f64> = (1..=rows.len()).map(|k| k as f64 * dt).collect();
     let mut figures = Vec::new();

@@ -10,8 +10,9 @@ use pmtg_core::minitaur::motor::Motor;
 use pmtg_core::minitaur::robot::{self, Robot, RobotConfig};
 use pmtg_core::rng::Rng;
 
-/// PyBullet's model rests at 0.157-0.166 m; the middle of that range.
-const NOMINAL_HEIGHT: f32 = 0.1615;
+/// The reference (MinitaurGymEnv with the accurate motor model) rests at
+/// 0.1575 m with every motor at pi/2 (measured by `reference/`).
+const NOMINAL_HEIGHT: f32 = 0.1575;
 
 struct Run {
     env: Box<dyn Env>,
@@ -206,17 +207,28 @@ fn body_poses_in_info_describe_the_robot() {
 
 #[test]
 fn feet_in_info_rest_on_the_ground_when_standing() {
-    let cfg = [no_pushes(), ("info_body_poses", Value::Flag(true)), ("tg_extension_amplitude", Value::Number(0.0))];
-    let mut r = Run::new(&cfg, 0);
-    let _ = r.run(&[0.0; 11], 1.0, |_| {});
-    for l in 0..4 {
-        // The foot point is the centre of the capsule's end cap; rapier's soft
-        // contact lets it sink a few millimetres under the robot's weight.
-        let z = r.get(&format!("foot_{l}_z"));
-        eprintln!("foot {l}: z = {z:.4} m (capsule radius {})", robot::FOOT_RADIUS);
-        assert!(z > robot::FOOT_RADIUS - 0.005 && z < robot::FOOT_RADIUS + 0.001, "foot {l} at z = {z}");
+    // (foot shape, lowest and highest foot-point height): the capsule's foot
+    // point is its end cap's centre, a radius up; the reference's box feet
+    // end at the foot point, so a box corner (half a 0.01 m width, the link
+    // slanted ~35 degrees) holds it about 3 mm up. rapier's soft contact lets
+    // either sink a few millimetres under the robot's weight.
+    let cases = [("capsule", robot::FOOT_RADIUS - 0.005, robot::FOOT_RADIUS + 0.001), ("box", -0.002, 0.004)];
+    for (shape, low, high) in cases {
+        let cfg = [
+            no_pushes(),
+            ("info_body_poses", Value::Flag(true)),
+            ("tg_extension_amplitude", Value::Number(0.0)),
+            ("foot_shape", Value::Text(shape.into())),
+        ];
+        let mut r = Run::new(&cfg, 0);
+        let _ = r.run(&[0.0; 11], 1.0, |_| {});
+        for l in 0..4 {
+            let z = r.get(&format!("foot_{l}_z"));
+            eprintln!("{shape} foot {l}: z = {z:.4} m");
+            assert!(z > low && z < high, "{shape} foot {l} at z = {z}");
+        }
+        assert_eq!(r.get("push_z"), 0.0);
     }
-    assert_eq!(r.get("push_z"), 0.0);
 }
 
 #[test]

@@ -40,7 +40,7 @@ use crate::tg::{self, LegTg, LegTgConstants, LegTgParams, TrajectoryGenerator};
 
 use super::leg;
 use super::motor::Motor;
-use super::robot::{Robot, RobotConfig, body_names};
+use super::robot::{ChainLayout, FootShape, ModelOptions, Robot, RobotConfig, body_names};
 
 /// Env id.
 pub const ID: &str = "minitaur";
@@ -57,7 +57,7 @@ pub const REACTIVE_LIMIT: f32 = 0.8;
 /// Observation bound on the IMU rates (rad/s); readings are clamped to it.
 pub const RATE_LIMIT: f32 = 50.0;
 
-const INFO_KEYS: [&str; 21] = [
+const INFO_KEYS: [&str; 22] = [
     "forward_speed",
     "target_speed",
     "tg_frequency",
@@ -79,7 +79,60 @@ const INFO_KEYS: [&str; 21] = [
     "loop_gap_max",
     "distance",
     "yaw",
+    "self_contact_force",
 ];
+
+/// The description of every `randomize_<key>` key.
+const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisation of <key>: each episode draws <key> uniformly from \
+     [value - w, value + w] (inside <key>'s bounds) from the episode's seed; 0: not randomised";
+
+/// The keys that may be randomised per episode, in the order their values
+/// are drawn from the episode's random stream.
+pub const RANDOMIZABLE: [&str; 6] =
+    ["friction", "mass_scale", "motor_strength", "latency", "imu_noise", "ground_contact_frequency"];
+
+/// One randomised key: its index in [`RANDOMIZABLE`] and its range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Randomized {
+    /// Index in [`RANDOMIZABLE`].
+    pub key: usize,
+    /// Lowest value.
+    pub low: f64,
+    /// Highest value.
+    pub high: f64,
+}
+
+/// The randomisation spec of a config: every key with a non-zero
+/// `randomize_<key>`, its range checked against the key's bounds.
+pub fn randomization(schema: &ConfigSchema, c: &Config) -> Result<Vec<Randomized>, EnvError> {
+    let mut out = Vec::new();
+    for (i, key) in RANDOMIZABLE.iter().enumerate() {
+        let name = format!("randomize_{key}");
+        let w = c.number(&name);
+        if w <= 0.0 {
+            continue;
+        }
+        let v = c.number(key);
+        let (min, max) = schema
+            .keys
+            .iter()
+            .find(|k| k.name == *key)
+            .and_then(|k| match k.kind {
+                crate::config::KeyKind::Number { min, max, .. } => Some((min, max)),
+                _ => None,
+            })
+            .expect("randomizable keys are number keys");
+        let (low, high) = (v - w, v + w);
+        if low < min || high > max {
+            return Err(invalid(
+                &name,
+                format!("{key} = {v} +- {w} spans [{low}, {high}], outside {key}'s bounds [{min}, {max}]"),
+            ));
+        }
+        out.push(Randomized { key: i, low, high });
+    }
+    Ok(out)
+}
 
 /// The minitaur env family.
 #[derive(Debug)]
@@ -138,6 +191,57 @@ impl MinitaurKind {
                         16,
                     ),
                     K::number("friction", "friction coefficient of feet and ground", 1.0, 0.05, 3.0),
+                    K::flag(
+                        "self_collision",
+                        "robot links collide with each other (chassis, side rails, upper and lower links), as the reference loads the robot",
+                        true,
+                    ),
+                    K::choice(
+                        "foot_shape",
+                        "lower-link collision shape: box (the reference's 0.01 m boxes) or capsule (7.5 mm, the pre-suite model)",
+                        "box",
+                        &["box", "capsule"],
+                    ),
+                    K::choice(
+                        "chain_layout",
+                        "which chain of a leg runs inboard: reference (the forward-pointing one) or mirrored (the pre-suite model)",
+                        "reference",
+                        &["reference", "mirrored"],
+                    ),
+                    K::flag(
+                        "rotor_inertia_quirk",
+                        "the front-left R rotor has PyBullet's 1.67e-7 kg m^2 inertia (it has no collision shape there)",
+                        true,
+                    ),
+                    K::choice(
+                        "friction_model",
+                        "rapier friction: coulomb (per contact point, as the reference) or simplified (per manifold plus a twist constraint, the pre-suite model)",
+                        "coulomb",
+                        &["coulomb", "simplified"],
+                    ),
+                    K::number(
+                        "ground_contact_frequency",
+                        "natural frequency of the soft foot-ground contact (Hz; rapier's static contact softness)",
+                        80.0,
+                        1.0,
+                        1000.0,
+                    ),
+                    K::number(
+                        "self_contact_frequency",
+                        "natural frequency of the soft contact between robot links (Hz; rapier's contact softness)",
+                        30.0,
+                        1.0,
+                        10000.0,
+                    ),
+                    K::number(
+                        "ground_contact_damping_ratio",
+                        "damping ratio of the soft foot-ground contact",
+                        10.0,
+                        0.0,
+                        100.0,
+                    ),
+                    K::number("mass_scale", "every body's mass and inertia times this", 1.0, 0.5, 2.0),
+                    K::number("motor_strength", "every motor's torque times this", 1.0, 0.3, 2.0),
                     K::number("kp", "motor PD proportional gain (PWM per rad)", 1.0, 0.0, 10.0),
                     K::number("kd", "motor PD derivative gain (PWM s per rad)", 0.02, 0.0, 1.0),
                     K::number(
@@ -194,6 +298,12 @@ impl MinitaurKind {
                         0.0,
                         5.0,
                     ),
+                    K::number("randomize_friction", RANDOMIZE_DOC, 0.0, 0.0, 3.0),
+                    K::number("randomize_mass_scale", RANDOMIZE_DOC, 0.0, 0.0, 1.5),
+                    K::number("randomize_motor_strength", RANDOMIZE_DOC, 0.0, 0.0, 1.7),
+                    K::number("randomize_latency", RANDOMIZE_DOC, 0.0, 0.0, 0.1),
+                    K::number("randomize_imu_noise", RANDOMIZE_DOC, 0.0, 0.0, 1.0),
+                    K::number("randomize_ground_contact_frequency", RANDOMIZE_DOC, 0.0, 0.0, 999.0),
                     K::integer(
                         "debug_blowup_at_step",
                         "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",
@@ -271,6 +381,14 @@ struct Settings {
     poses: bool,
     blowup_at: u32,
     robot: RobotConfig,
+    randomize: Vec<Randomized>,
+}
+
+/// The values of one episode for the keys that may be randomised.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct EpisodeParams {
+    latency: f64,
+    imu_noise: f64,
 }
 
 /// One Minitaur.
@@ -281,6 +399,10 @@ pub struct Minitaur {
     layer: PmtgLayer<LegTg>,
     robot: Robot,
     pushes: Vec<Push>,
+    /// This episode's latency and IMU noise (randomised or the config's).
+    ep: EpisodeParams,
+    /// This episode's randomised values, in [`Settings::randomize`] order.
+    drawn: Vec<f64>,
     /// IMU readings of the last physics steps, newest last (for latency).
     imu_history: VecDeque<[f64; 4]>,
     time: f64,
@@ -291,6 +413,50 @@ pub struct Minitaur {
 
 fn invalid(key: &str, reason: String) -> EnvError {
     EnvError::ConfigInvalid { key: key.to_owned(), reason }
+}
+
+/// The robot's simulation settings from a resolved `minitaur` config; refuses
+/// a `kd` that makes the explicit motor PD unstable at `physics_dt`.
+pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
+    let physics_dt = c.number("physics_dt");
+    let motor = Motor { kp: c.number("kp"), kd: c.number("kd"), ..Motor::default() };
+    let ratio = super::robot::pd_stability_ratio(&motor, physics_dt);
+    if ratio >= 2.0 {
+        // The largest stable kd at this physics_dt, from damping * dt / I < 2.
+        let kd_max = ((2.0 * super::robot::UPPER_AXIS_INERTIA / physics_dt) * super::motor::RESISTANCE / 0.1
+            - super::motor::TORQUE_CONSTANT)
+            / super::motor::VOLTAGE;
+        return Err(invalid(
+            "kd",
+            format!(
+                "{} makes the explicit motor PD unstable at physics_dt = {physics_dt} s (damping x dt / inertia = {ratio:.2} >= 2); use kd < {kd_max:.4} or a smaller physics_dt",
+                motor.kd
+            ),
+        ));
+    }
+    Ok(RobotConfig {
+        physics_dt,
+        solver_iterations: c.integer("solver_iterations") as usize,
+        pgs_iterations: c.integer("solver_pgs_iterations") as usize,
+        friction: c.number("friction"),
+        mass_scale: c.number("mass_scale"),
+        motor: Motor { strength: c.number("motor_strength"), ..motor },
+        model: ModelOptions {
+            self_collision: c.flag("self_collision"),
+            foot: if c.choice("foot_shape") == "box" { FootShape::Box } else { FootShape::Capsule },
+            chains: if c.choice("chain_layout") == "reference" {
+                ChainLayout::Reference
+            } else {
+                ChainLayout::Mirrored
+            },
+            rotor_inertia_quirk: c.flag("rotor_inertia_quirk"),
+            ground_contact_frequency: c.number("ground_contact_frequency"),
+            ground_contact_damping_ratio: c.number("ground_contact_damping_ratio"),
+            coulomb_friction: c.choice("friction_model") == "coulomb",
+            self_contact_frequency: c.number("self_contact_frequency"),
+        },
+        ..RobotConfig::default()
+    })
 }
 
 impl Minitaur {
@@ -325,21 +491,7 @@ impl Minitaur {
         if dmax < dmin {
             return Err(invalid("push_duration_max", format!("{dmax} is below push_duration_min = {dmin}")));
         }
-        let motor = Motor { kp: c.number("kp"), kd: c.number("kd"), ..Motor::default() };
-        let ratio = super::robot::pd_stability_ratio(&motor, physics_dt);
-        if ratio >= 2.0 {
-            // The largest stable kd at this physics_dt, from damping * dt / I < 2.
-            let kd_max = ((2.0 * super::robot::UPPER_AXIS_INERTIA / physics_dt) * super::motor::RESISTANCE / 0.1
-                - super::motor::TORQUE_CONSTANT)
-                / super::motor::VOLTAGE;
-            return Err(invalid(
-                "kd",
-                format!(
-                    "{} makes the explicit motor PD unstable at physics_dt = {physics_dt} s (damping x dt / inertia = {ratio:.2} >= 2); use kd < {kd_max:.4} or a smaller physics_dt",
-                    motor.kd
-                ),
-            ));
-        }
+        let robot = robot_config(c)?;
         let episode = c.number("episode_seconds");
         let max_steps = (episode / control_dt).round().max(1.0) as u32;
         let pmtg = c.choice("controller") == "pmtg";
@@ -363,15 +515,19 @@ impl Minitaur {
             settle: c.number("settle_seconds"),
             poses: c.flag("info_body_poses"),
             blowup_at: c.integer("debug_blowup_at_step") as u32,
-            robot: RobotConfig {
-                physics_dt,
-                solver_iterations: c.integer("solver_iterations") as usize,
-                pgs_iterations: c.integer("solver_pgs_iterations") as usize,
-                friction: c.number("friction"),
-                motor,
-                ..RobotConfig::default()
-            },
+            robot,
+            randomize: randomization(MinitaurKind::new().schema(), c)?,
         };
+        if let Some(r) = s.randomize.iter().find(|r| RANDOMIZABLE[r.key] == "mass_scale") {
+            // The lightest robot of the range must keep the explicit PD stable.
+            let ratio = super::robot::pd_stability_ratio(&s.robot.motor, physics_dt) / r.low;
+            if ratio >= 2.0 {
+                return Err(invalid(
+                    "randomize_mass_scale",
+                    format!("a mass scale of {} makes the explicit motor PD unstable (ratio {ratio:.2} >= 2)", r.low),
+                ));
+            }
+        }
         let constants = LegTgConstants {
             swing_center: c.number("tg_swing_center"),
             extension_amplitude: c.number("tg_extension_amplitude"),
@@ -422,20 +578,31 @@ impl Minitaur {
             }
             info_keys.extend(["push_x", "push_y", "push_z"].map(String::from));
         }
+        for r in &s.randomize {
+            info_keys.push(format!("episode_{}", RANDOMIZABLE[r.key]));
+        }
         let spec = EnvSpec { observation, action, info_keys, max_episode_steps: max_steps, control_dt };
         let obs_dim = spec.observation.dim();
+        let ep = EpisodeParams { latency: s.latency, imu_noise: s.imu_noise };
         Ok(Self {
             spec,
             robot: Robot::new(s.robot),
             s,
             layer,
             pushes: Vec::new(),
+            ep,
+            drawn: Vec::new(),
             imu_history: VecDeque::new(),
             time: 0.0,
             steps: 0,
             max_steps,
             last_obs: vec![0.0; obs_dim],
         })
+    }
+
+    /// The simulated robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
     }
 
     /// The target speed at episode time `t`.
@@ -488,10 +655,10 @@ impl Minitaur {
     /// The IMU reading `latency` seconds ago, linearly interpolated between physics steps.
     fn delayed_imu(&self) -> [f64; 4] {
         let newest = *self.imu_history.back().expect("history is never empty after reset");
-        if self.s.latency <= 0.0 {
+        if self.ep.latency <= 0.0 {
             return newest;
         }
-        let lag = self.s.latency / self.s.robot.physics_dt;
+        let lag = self.ep.latency / self.s.robot.physics_dt;
         let n = self.imu_history.len();
         let back = lag.floor() as usize;
         let frac = lag - lag.floor();
@@ -501,7 +668,7 @@ impl Minitaur {
     }
 
     fn record_imu(&mut self) {
-        let cap = (self.s.latency / self.s.robot.physics_dt).ceil() as usize + 2;
+        let cap = (self.ep.latency / self.s.robot.physics_dt).ceil() as usize + 2;
         self.imu_history.push_back(self.robot.imu());
         while self.imu_history.len() > cap {
             self.imu_history.pop_front();
@@ -511,7 +678,7 @@ impl Minitaur {
     fn observe(&mut self, rng: &mut Rng, obs: &mut [f32]) {
         let imu = self.delayed_imu();
         for (o, v) in obs.iter_mut().zip(imu) {
-            let noise = if self.s.imu_noise > 0.0 { self.s.imu_noise * rng.normal() } else { 0.0 };
+            let noise = if self.ep.imu_noise > 0.0 { self.ep.imu_noise * rng.normal() } else { 0.0 };
             *o = (v + noise) as f32;
         }
         obs[4] = self.target_speed(self.time) as f32;
@@ -548,9 +715,14 @@ impl Minitaur {
             gaps.iter().copied().fold(0.0, f64::max),
             base[0],
             self.robot.yaw(),
+            if r.error { 0.0 } else { self.robot.self_contact_force() },
         ];
         for (slot, v) in info.iter_mut().zip(head) {
             *slot = if v.is_finite() { v as f32 } else { 0.0 };
+        }
+        let extra = self.spec.info_keys.len() - self.drawn.len();
+        for (slot, v) in info[extra..].iter_mut().zip(&self.drawn) {
+            *slot = *v as f32;
         }
         if self.s.poses && !r.error {
             let poses = self.robot.body_poses();
@@ -560,6 +732,29 @@ impl Minitaur {
                 *slot = *v as f32;
             }
         }
+    }
+
+    /// Draws this episode's randomised values (one uniform draw per
+    /// randomised key, in [`RANDOMIZABLE`] order, before the pushes) and
+    /// returns the robot settings for the episode.
+    fn sample_episode(&mut self, rng: &mut Rng) -> RobotConfig {
+        let mut robot = self.s.robot;
+        self.ep = EpisodeParams { latency: self.s.latency, imu_noise: self.s.imu_noise };
+        self.drawn.clear();
+        for r in &self.s.randomize {
+            let v = rng.range(r.low, r.high);
+            self.drawn.push(v);
+            match RANDOMIZABLE[r.key] {
+                "friction" => robot.friction = v,
+                "mass_scale" => robot.mass_scale = v,
+                "motor_strength" => robot.motor.strength = v,
+                "latency" => self.ep.latency = v,
+                "imu_noise" => self.ep.imu_noise = v,
+                "ground_contact_frequency" => robot.model.ground_contact_frequency = v,
+                other => unreachable!("{other} is not randomizable"),
+            }
+        }
+        robot
     }
 
     /// Leg poses to the eight motor targets.
@@ -580,7 +775,8 @@ impl Env for Minitaur {
     }
 
     fn reset(&mut self, rng: &mut Rng, obs: &mut [f32], info: &mut [f32]) {
-        self.robot = Robot::new(self.s.robot);
+        let robot = self.sample_episode(rng);
+        self.robot = Robot::new(robot);
         self.layer.reset();
         self.time = 0.0;
         self.steps = 0;
@@ -705,5 +901,67 @@ mod tests {
         assert_eq!((r.spec().observation.dim(), r.spec().action.dim()), (5, 8));
         let with_poses = make(&[("info_body_poses", Value::Flag(true))]);
         assert_eq!(with_poses.spec().info_keys.len(), INFO_KEYS.len() + 17 * 7 + 4 * 3 + 3);
+    }
+}
+
+#[cfg(test)]
+mod randomization_tests {
+    use super::*;
+    use crate::config::{Overrides, Value};
+
+    fn make(pairs: &[(&str, f64)]) -> Result<Minitaur, EnvError> {
+        let mut o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), Value::Number(*v))).collect();
+        o.insert("settle_seconds".into(), Value::Number(0.0));
+        Minitaur::new(&MinitaurKind::new().schema().resolve(&o).unwrap())
+    }
+
+    fn drawn(env: &mut Minitaur, seed: u64) -> Vec<f32> {
+        let mut obs = vec![0.0; env.spec().observation.dim()];
+        let mut info = vec![0.0; env.spec().info_keys.len()];
+        env.reset(&mut Rng::new(seed), &mut obs, &mut info);
+        let keys = env.spec().info_keys.clone();
+        keys.iter().zip(&info).filter(|(k, _)| k.starts_with("episode_")).map(|(_, v)| *v).collect()
+    }
+
+    #[test]
+    fn each_episode_draws_its_values_from_its_seed_within_the_ranges() {
+        let spec = [
+            ("friction", 0.9),
+            ("randomize_friction", 0.3),
+            ("randomize_mass_scale", 0.1),
+            ("randomize_motor_strength", 0.2),
+            ("randomize_latency", 0.01),
+            ("latency", 0.01),
+            ("randomize_imu_noise", 0.01),
+            ("imu_noise", 0.01),
+            ("randomize_ground_contact_frequency", 40.0),
+        ];
+        let mut env = make(&spec).unwrap();
+        let names: Vec<String> = env.spec().info_keys.iter().filter(|k| k.starts_with("episode_")).cloned().collect();
+        assert_eq!(names.len(), 6, "{names:?}");
+        let a = drawn(&mut env, 7);
+        let b = drawn(&mut env, 7);
+        let c = drawn(&mut env, 8);
+        assert_eq!(a, b, "a seed fixes the episode's values");
+        assert_ne!(a, c);
+        let ranges = [(0.6, 1.2), (0.9, 1.1), (0.8, 1.2), (0.0, 0.02), (0.0, 0.02), (40.0, 120.0)];
+        for ((v, (lo, hi)), n) in a.iter().zip(ranges).zip(&names) {
+            assert!((lo as f32..=hi as f32).contains(v), "{n} = {v} outside [{lo}, {hi}]");
+        }
+    }
+
+    #[test]
+    fn without_randomisation_nothing_is_drawn_and_episodes_are_as_before() {
+        let env = make(&[]).unwrap();
+        assert!(!env.spec().info_keys.iter().any(|k| k.starts_with("episode_")));
+        assert!(env.s.randomize.is_empty());
+    }
+
+    #[test]
+    fn a_range_outside_the_keys_bounds_is_refused_by_name() {
+        let e = make(&[("friction", 0.2), ("randomize_friction", 0.3)]).unwrap_err().to_string();
+        assert!(e.contains("config.randomize_friction") && e.contains("[0.05, 3]"), "{e}");
+        let e = make(&[("randomize_latency", 0.05)]).unwrap_err().to_string();
+        assert!(e.contains("config.randomize_latency") && e.contains("outside latency's bounds"), "{e}");
     }
 }

@@ -74,8 +74,96 @@ pub struct RobotConfig {
     pub ground: bool,
     /// Initial chassis height (m).
     pub initial_height: f64,
+    /// Every body's mass and inertia times this (1.0: the reference's).
+    pub mass_scale: f64,
+    /// Whether the chassis is held fixed in space (the reference's "on rack"
+    /// test stand): only the legs move.
+    pub fixed_base: bool,
     /// The motors' PD law.
     pub motor: Motor,
+    /// The collision and layout choices that the cross-simulator suite
+    /// (`reference/`) measured against PyBullet's MinitaurGymEnv.
+    pub model: ModelOptions,
+}
+
+/// Lower-link (foot) collision geometry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FootShape {
+    /// The reference's: each lower link a 0.01 x 0.01 m box along the link
+    /// (0.198, 0.2 or 0.2032 m long, centred 0.1 m from the knee).
+    Box,
+    /// A 7.5 mm capsule from the knee to the foot point (this project's
+    /// model before the cross-simulator suite).
+    Capsule,
+}
+
+/// Where a leg's two chains run, laterally.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ChainLayout {
+    /// As the reference: the chain whose upper link points forward is the
+    /// inboard one (its motor sits 6.5 cm inboard of the other).
+    Reference,
+    /// The forward chain outboard (this project's model before the suite).
+    Mirrored,
+}
+
+/// Model options, each a `minitaur` config key (defaults: the reference).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelOptions {
+    /// Robot links collide with each other, as MinitaurGymEnv loads the
+    /// robot (`URDF_USE_SELF_COLLISION`: every pair but parent and child):
+    /// the chassis and its two side rails, the upper and the lower links. In
+    /// the reference's walk the upper links of the back legs' inner chains
+    /// rub on the rails in almost every step.
+    pub self_collision: bool,
+    /// Foot geometry.
+    pub foot: FootShape,
+    /// Lateral chain layout.
+    pub chains: ChainLayout,
+    /// The reference's front-left R rotor has no collision shape, so
+    /// PyBullet gives it an inertia of 1.67e-7 kg m^2 instead of 2.0e-4 /
+    /// 3.59e-4 (`minitaur-facts.md` section 1); `true` copies that.
+    pub rotor_inertia_quirk: bool,
+    /// Natural frequency (Hz) of rapier's soft contact with the ground.
+    pub ground_contact_frequency: f64,
+    /// Damping ratio of rapier's soft contact with the ground.
+    pub ground_contact_damping_ratio: f64,
+    /// Natural frequency (Hz) of rapier's soft contact between robot links
+    /// (self-collision); rapier's default is 30.
+    pub self_contact_frequency: f64,
+    /// rapier's per-point Coulomb friction (as the reference solves friction
+    /// per contact point) instead of its simplified per-manifold friction
+    /// with a twist constraint.
+    pub coulomb_friction: bool,
+}
+
+impl ModelOptions {
+    /// This project's model before the cross-simulator suite.
+    pub const LEGACY: Self = Self {
+        self_collision: false,
+        foot: FootShape::Capsule,
+        chains: ChainLayout::Mirrored,
+        rotor_inertia_quirk: false,
+        ground_contact_frequency: 60.0,
+        ground_contact_damping_ratio: 10.0,
+        coulomb_friction: false,
+        self_contact_frequency: 30.0,
+    };
+}
+
+impl Default for ModelOptions {
+    fn default() -> Self {
+        Self {
+            self_collision: true,
+            foot: FootShape::Box,
+            chains: ChainLayout::Reference,
+            rotor_inertia_quirk: true,
+            ground_contact_frequency: 80.0,
+            ground_contact_damping_ratio: 10.0,
+            coulomb_friction: true,
+            self_contact_frequency: 30.0,
+        }
+    }
 }
 
 impl Default for RobotConfig {
@@ -88,7 +176,10 @@ impl Default for RobotConfig {
             gravity: 10.0,
             ground: true,
             initial_height: 0.2,
+            mass_scale: 1.0,
+            fixed_base: false,
             motor: Motor::default(),
+            model: ModelOptions::default(),
         }
     }
 }
@@ -132,37 +223,74 @@ fn v(x: f64, y: f64, z: f64) -> Vector {
     Vector::new(x as f32, y as f32, z as f32)
 }
 
+/// Rotor inertia about its axis and across it (kg m^2) as PyBullet derives
+/// it from the rotor's collision cylinder.
+const ROTOR_INERTIA: (f32, f32) = (3.5883e-4, 2.0075e-4);
+/// What PyBullet gives the one rotor without a collision shape
+/// (`motor_front_leftR_link`), on every axis.
+const QUIRK_ROTOR_INERTIA: f32 = 1.67e-7;
+
 /// Mass properties of a rotor + upper link turning about the body origin, the
-/// link pointing along `dir` (+1 forward, -1 backward) in x.
-fn upper_mass_properties(dir: f32) -> MassProperties {
+/// link pointing along `dir` (+1 forward, -1 backward) in x; `rotor` is the
+/// rotor's inertia (along its axis, across it); mass and inertia times `scale`.
+fn upper_mass_properties(dir: f32, rotor: (f32, f32), scale: f32) -> MassProperties {
     let (m_r, m_l) = (0.25f32, 0.05f32);
     let d = dir * 0.0575; // link centre, half the 0.115 m link
     let c = m_l * d / (m_r + m_l);
-    // Rotor: a cylinder about y (its axis), 2.0075e-4 across, 3.5883e-4 along.
-    // Link: a 0.01 x 0.01 x 0.11 box along x, 5.0833e-5 across, 8.33e-7 along.
-    let across = 2.0075e-4 + m_r * c * c + 5.0833e-5 + m_l * (d - c) * (d - c);
-    let inertia =
-        Vector::new(2.0075e-4 + 8.33e-7, 3.5883e-4 + m_r * c * c + 5.0833e-5 + m_l * (d - c) * (d - c), across);
-    MassProperties::new(Vector::new(c, 0.0, 0.0), m_r + m_l, inertia)
+    // Rotor: a cylinder about y (its axis). Link: a 0.01 x 0.01 x 0.11 box
+    // along x, 5.0833e-5 across, 8.33e-7 along.
+    let shift = m_r * c * c + 5.0833e-5 + m_l * (d - c) * (d - c);
+    let inertia = Vector::new(rotor.1 + 8.33e-7, rotor.0 + shift, rotor.1 + shift);
+    MassProperties::new(Vector::new(c, 0.0, 0.0), (m_r + m_l) * scale, inertia * scale)
 }
+
+/// The reference's collision boxes, in the chassis frame at the initial pose
+/// (read back from PyBullet, `reference/`): the side rails' inner and outer
+/// plates (0.34 x 0.01 x 0.04 m, centred at these |y|, z), and the upper
+/// links (0.11 x 0.01 x 0.01 m, centred 0.06 m from the hip axis, at these
+/// |y|, z for the inboard and the outboard chain).
+const RAIL_PLATES: [(f32, f32); 2] = [(0.06513, -0.00305), (0.13487, 0.00305)];
+const UPPER_BOX_INBOARD: (f32, f32) = (0.0751, -0.00218);
+const UPPER_BOX_OUTBOARD: (f32, f32) = (0.10996, 0.00087);
+/// Friction of robot links other than the feet (PyBullet's default); the
+/// reference multiplies the two colliders' coefficients.
+const LINK_FRICTION: f32 = 0.5;
+
+/// The reference's lower-link box lengths (m) in motor order: 0.198 on the
+/// front legs' L chain, 0.2032 on the back-right R and back-left R chains.
+const LOWER_BOX_LENGTH: [f32; 8] = [0.198, 0.2, 0.2, 0.2032, 0.198, 0.2, 0.2, 0.2032];
 
 impl Robot {
     /// Builds the robot standing on its initial pose (all motors at pi/2,
     /// upper links horizontal) with the chassis at `initial_height`.
     pub fn new(config: RobotConfig) -> Self {
+        let model = config.model;
+        let ms = config.mass_scale as f32;
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -config.gravity as f32);
         world.integration_parameters.dt = config.physics_dt as f32;
         world.integration_parameters.num_solver_iterations = config.solver_iterations;
         world.integration_parameters.num_internal_pgs_iterations = config.pgs_iterations;
-        let robot_groups = InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
+        world.integration_parameters.static_contact_softness =
+            SpringCoefficients::new(model.ground_contact_frequency as f32, model.ground_contact_damping_ratio as f32);
+        world.integration_parameters.contact_softness.natural_frequency = model.self_contact_frequency as f32;
+        if model.coulomb_friction {
+            world.integration_parameters.friction_model = FrictionModel::Coulomb;
+        }
+        // Robot colliders meet the ground, and each other with self-collision.
+        let robot_filter = if model.self_collision { Group::GROUP_1 | Group::GROUP_2 } else { Group::GROUP_2 };
+        let robot_groups = InteractionGroups::new(Group::GROUP_1, robot_filter, InteractionTestMode::And);
         let ground_groups = InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And);
+        // The reference multiplies friction coefficients; the legacy model averaged them.
+        let combine =
+            if model.self_collision { CoefficientCombineRule::Multiply } else { CoefficientCombineRule::Average };
 
         if config.ground {
             let ground = world.bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)));
+            let ground_friction = if model.self_collision { 1.0 } else { config.friction as f32 };
             let collider = ColliderBuilder::cuboid(100.0, 100.0, 0.5)
-                .friction(config.friction as f32)
-                .friction_combine_rule(CoefficientCombineRule::Average)
+                .friction(ground_friction)
+                .friction_combine_rule(combine)
                 .restitution(0.0)
                 .collision_groups(ground_groups);
             world.colliders.insert_with_parent(collider, ground, &mut world.bodies);
@@ -175,21 +303,34 @@ impl Robot {
             0.028852 + 2.0 * 9.894e-4,
             0.050357 + 2.0 * (1.0307e-3 + 0.001),
         );
+        let chassis_builder = if config.fixed_base { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };
         let chassis = world.bodies.insert(
-            RigidBodyBuilder::dynamic()
+            chassis_builder
                 .translation(v(0.0, 0.0, z0))
-                .additional_mass_properties(MassProperties::new(Vector::ZERO, CHASSIS_MASS, chassis_inertia))
+                .additional_mass_properties(MassProperties::new(Vector::ZERO, CHASSIS_MASS * ms, chassis_inertia * ms))
                 .can_sleep(false),
         );
-        for (half, offset) in [
-            (Vector::new(0.165, 0.05, 0.035), 0.0f32),
-            (Vector::new(0.085, 0.05, 0.025), 0.10),
-            (Vector::new(0.085, 0.05, 0.025), -0.10),
-        ] {
+        let mut chassis_boxes = vec![
+            (Vector::new(0.165, 0.05, 0.035), Vector::ZERO),
+            (Vector::new(0.085, 0.05, 0.025), Vector::new(0.0, 0.10, 0.0)),
+            (Vector::new(0.085, 0.05, 0.025), Vector::new(0.0, -0.10, 0.0)),
+        ];
+        if model.self_collision {
+            // The rails' plates, unrolled (the reference rolls rails and hip
+            // axes alike by 5 degrees, so plate and upper link stay parallel
+            // there, as here where neither is rolled).
+            for (y, z) in RAIL_PLATES {
+                for side in [1.0f32, -1.0] {
+                    chassis_boxes.push((Vector::new(0.17, 0.005, 0.02), Vector::new(0.0, side * y, side * z)));
+                }
+            }
+        }
+        for (half, offset) in chassis_boxes {
             let c = ColliderBuilder::cuboid(half.x, half.y, half.z)
-                .translation(Vector::new(0.0, offset, 0.0))
+                .translation(offset)
                 .density(0.0)
-                .friction(0.5)
+                .friction(LINK_FRICTION)
+                .friction_combine_rule(combine)
                 .collision_groups(robot_groups);
             world.colliders.insert_with_parent(c, chassis, &mut world.bodies);
         }
@@ -201,21 +342,40 @@ impl Robot {
         let mut foot_anchor = [Vector::ZERO; 8];
         for leg_id in 0..4 {
             let hip_x = if leg::is_front(leg_id) { HIP_X } else { -HIP_X };
-            let leg_y = if leg::is_left(leg_id) { LEG_Y } else { -LEG_Y };
+            let side: f32 = if leg::is_left(leg_id) { 1.0 } else { -1.0 };
+            let leg_y = side * LEG_Y;
             for which in 0..2 {
                 let i = 2 * leg_id + which;
                 // Left legs: L drives the backward link; right legs: L drives the forward link.
                 let fwd = if leg::is_left(leg_id) { which == 1 } else { which == 0 };
                 forward[i] = fwd;
                 let dir: f32 = if fwd { 1.0 } else { -1.0 };
-                let chain_y = leg_y + dir * CHAIN_HALF_SPACING;
+                // The reference runs the forward chain inboard.
+                let outboard = match model.chains {
+                    ChainLayout::Reference => !fwd,
+                    ChainLayout::Mirrored => fwd,
+                };
+                let chain_offset = if outboard { side * CHAIN_HALF_SPACING } else { -side * CHAIN_HALF_SPACING };
+                let chain_y = leg_y + chain_offset;
                 let hip = Vector::new(hip_x, chain_y, 0.0);
+                let quirk = model.rotor_inertia_quirk && i == 1; // front_left R
+                let rotor = if quirk { (QUIRK_ROTOR_INERTIA, QUIRK_ROTOR_INERTIA) } else { ROTOR_INERTIA };
                 let upper = world.bodies.insert(
                     RigidBodyBuilder::dynamic()
                         .translation(hip + Vector::new(0.0, 0.0, z0 as f32))
-                        .additional_mass_properties(upper_mass_properties(dir))
+                        .additional_mass_properties(upper_mass_properties(dir, rotor, ms))
                         .can_sleep(false),
                 );
+                if model.self_collision {
+                    let (y, z) = if outboard { UPPER_BOX_OUTBOARD } else { UPPER_BOX_INBOARD };
+                    let c = ColliderBuilder::cuboid(0.055, 0.005, 0.005)
+                        .translation(Vector::new(dir * 0.06, side * y - chain_y, z))
+                        .density(0.0)
+                        .friction(LINK_FRICTION)
+                        .friction_combine_rule(combine)
+                        .collision_groups(robot_groups);
+                    world.colliders.insert_with_parent(c, upper, &mut world.bodies);
+                }
                 let knee_local = Vector::new(dir * UPPER_LINK as f32, 0.0, 0.0);
                 let knee_world = hip + knee_local + Vector::new(0.0, 0.0, z0 as f32);
                 // Lower link from the knee to the foot (at the leg plane).
@@ -227,25 +387,33 @@ impl Robot {
                         .translation(knee_world)
                         .additional_mass_properties(MassProperties::with_principal_inertia_frame(
                             Vector::ZERO,
-                            LOWER_MASS,
-                            Vector::new(1.7062e-4, 1.7062e-4, 1.2e-6),
+                            LOWER_MASS * ms,
+                            Vector::new(1.7062e-4, 1.7062e-4, 1.2e-6) * ms,
                             frame,
                         ))
                         .can_sleep(false),
                 );
-                let capsule = ColliderBuilder::capsule_z(LOWER_LINK as f32 / 2.0, FOOT_RADIUS)
-                    .position(Pose::from_parts(foot_rel / 2.0, frame))
+                let shape = match model.foot {
+                    FootShape::Box => ColliderBuilder::cuboid(0.005, 0.005, LOWER_BOX_LENGTH[i] / 2.0)
+                        .position(Pose::from_parts(link_dir * 0.1, frame)),
+                    FootShape::Capsule => ColliderBuilder::capsule_z(LOWER_LINK as f32 / 2.0, FOOT_RADIUS)
+                        .position(Pose::from_parts(foot_rel / 2.0, frame)),
+                };
+                let foot_collider = shape
                     .density(0.0)
                     .friction(config.friction as f32)
-                    .friction_combine_rule(CoefficientCombineRule::Average)
+                    .friction_combine_rule(combine)
                     .restitution(0.0)
                     .collision_groups(robot_groups);
-                world.colliders.insert_with_parent(capsule, lower, &mut world.bodies);
+                world.colliders.insert_with_parent(foot_collider, lower, &mut world.bodies);
 
+                // Hip joints keep contacts on under self-collision: the
+                // reference's rails (the upper links' grandparents) collide
+                // with the upper links.
                 let hip_joint = RevoluteJointBuilder::new(Vector::Y)
                     .local_anchor1(hip)
                     .local_anchor2(Vector::ZERO)
-                    .contacts_enabled(false);
+                    .contacts_enabled(model.self_collision);
                 world.impulse_joints.insert(chassis, upper, hip_joint, true);
                 let knee_joint = RevoluteJointBuilder::new(Vector::Y)
                     .local_anchor1(knee_local)
@@ -254,8 +422,8 @@ impl Robot {
                 world.impulse_joints.insert(upper, lower, knee_joint, true);
                 uppers[i] = upper;
                 lowers[i] = lower;
-                // The loop closes in the leg plane, half a chain spacing inwards.
-                foot_anchor[i] = foot_rel - Vector::new(0.0, dir * CHAIN_HALF_SPACING, 0.0);
+                // The loop closes in the leg plane.
+                foot_anchor[i] = foot_rel - Vector::new(0.0, chain_offset, 0.0);
             }
             let (a, b) = (2 * leg_id, 2 * leg_id + 1);
             let closure = SphericalJointBuilder::new()
@@ -265,6 +433,25 @@ impl Robot {
             world.impulse_joints.insert(lowers[a], lowers[b], closure, true);
         }
         Self { world, chassis, uppers, lowers, forward, foot_anchor, config, blown_up: false }
+    }
+
+    /// Total normal force (N) of the contacts between robot links in the last
+    /// physics step (0 without self-collision).
+    pub fn self_contact_force(&self) -> f64 {
+        let robot: Vec<RigidBodyHandle> = std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers).collect();
+        let mut impulse = 0.0f64;
+        for pair in self.world.narrow_phase.contact_pairs() {
+            let (Some(c1), Some(c2)) =
+                (self.world.colliders.get(pair.collider1), self.world.colliders.get(pair.collider2))
+            else {
+                continue;
+            };
+            let both_robot = [c1.parent(), c2.parent()].iter().all(|p| p.is_some_and(|h| robot.contains(&h)));
+            if both_robot {
+                impulse += f64::from(pair.total_impulse_magnitude());
+            }
+        }
+        impulse / self.config.physics_dt
     }
 
     /// The configuration.

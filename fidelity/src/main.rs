@@ -1,0 +1,286 @@
+//! `pmtg-fidelity`: runs this project's Minitaur through the experiments of
+//! the cross-simulator suite (`reference/`) and prints the results as JSON on
+//! standard output, for the suite to hold against PyBullet's MinitaurGymEnv.
+//!
+//! * `motor-step`: motors step by `--delta` from pi/2 (chassis held or free).
+//! * `stand`: every leg at one extension; the settled chassis height.
+//! * `trace`: an episode of the `minitaur` env, zero or seeded random actions,
+//!   every control step's leg poses, motor targets, TG parameters, base
+//!   position, roll, pitch and fall flag.
+//!
+//! Every command takes the env's config keys (`--set key=value`, repeatable;
+//! `--config-file` with an `[env]` table, as `pmtg-ars` writes them), so the
+//! model being probed is the one the env builds.
+
+use std::f64::consts::FRAC_PI_2;
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+use pmtg_core::minitaur::env::{Minitaur, MinitaurKind, robot_config};
+use pmtg_core::minitaur::leg;
+use pmtg_core::minitaur::robot::Robot;
+use pmtg_core::rng::Rng;
+use pmtg_core::{Config, Env, EnvKind, Overrides, Value};
+use serde_json::{Value as Json, json};
+
+#[derive(Parser, Debug)]
+#[command(name = "pmtg-fidelity", about = "Probes of this project's Minitaur, as JSON, for the cross-simulator suite")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Args, Debug, Clone)]
+struct ConfigArgs {
+    /// A TOML file whose `[env]` table holds config overrides.
+    #[arg(long)]
+    config_file: Option<PathBuf>,
+    /// One config override `key=value` (repeatable; after the file).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Step motors by `--delta` rad from pi/2 and record every physics step.
+    MotorStep {
+        #[command(flatten)]
+        config: ConfigArgs,
+        /// Motors to step (motor order 0..7), comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "0")]
+        motors: Vec<usize>,
+        /// Step size (rad); positive raises the motor angle.
+        #[arg(long, default_value_t = 0.3)]
+        delta: f64,
+        /// Hold the chassis fixed (the reference's on-rack stand).
+        #[arg(long)]
+        held: bool,
+        /// Time standing at pi/2 before the step (s).
+        #[arg(long, default_value_t = 0.2)]
+        before: f64,
+        /// Recorded time after the step (s).
+        #[arg(long, default_value_t = 0.2)]
+        seconds: f64,
+    },
+    /// Stand with every leg at `--extension` (swing 0) and report the height.
+    Stand {
+        #[command(flatten)]
+        config: ConfigArgs,
+        /// Leg extension (rad) of every leg; 0 is all motors at pi/2.
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        extension: f64,
+        /// Standing time (s).
+        #[arg(long, default_value_t = 3.0)]
+        seconds: f64,
+    },
+    /// One episode of the env, recorded every control step.
+    Trace {
+        #[command(flatten)]
+        config: ConfigArgs,
+        /// Episode seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Seeded uniform random actions within the action bounds, scaled by
+        /// `--action-scale` (default: the zero action, the open-loop TG).
+        #[arg(long)]
+        random_actions: Option<u64>,
+        /// Scale of the random actions (a fraction of the bounds).
+        #[arg(long, default_value_t = 1.0)]
+        action_scale: f64,
+    },
+}
+
+fn resolve(args: &ConfigArgs, extra: &[(&str, Value)]) -> Result<Config, String> {
+    let mut o = Overrides::new();
+    if let Some(p) = &args.config_file {
+        let text = std::fs::read_to_string(p).map_err(|e| format!("--config-file {}: {e}", p.display()))?;
+        let doc: toml::Table = toml::from_str(&text).map_err(|e| format!("--config-file {}: {e}", p.display()))?;
+        if let Some(toml::Value::Table(env)) = doc.get("env") {
+            for (k, v) in env {
+                o.insert(k.clone(), toml_value(k, v)?);
+            }
+        }
+    }
+    for (k, v) in extra {
+        o.insert((*k).to_owned(), v.clone());
+    }
+    for kv in &args.set {
+        let (k, v) = kv.split_once('=').ok_or_else(|| format!("--set {kv}: expected KEY=VALUE"))?;
+        o.insert(k.to_owned(), parse_value(v));
+    }
+    MinitaurKind::new().schema().resolve(&o).map_err(|e| e.to_string())
+}
+
+fn toml_value(key: &str, v: &toml::Value) -> Result<Value, String> {
+    Ok(match v {
+        toml::Value::Float(f) => Value::Number(*f),
+        toml::Value::Integer(i) => Value::Integer(*i),
+        toml::Value::Boolean(b) => Value::Flag(*b),
+        toml::Value::String(s) => Value::Text(s.clone()),
+        other => return Err(format!("config {key}: unsupported TOML value {other}")),
+    })
+}
+
+fn parse_value(v: &str) -> Value {
+    if let Ok(i) = v.parse::<i64>() {
+        Value::Integer(i)
+    } else if let Ok(f) = v.parse::<f64>() {
+        Value::Number(f)
+    } else if let Ok(b) = v.parse::<bool>() {
+        Value::Flag(b)
+    } else {
+        Value::Text(v.to_owned())
+    }
+}
+
+fn motor_step(c: &Config, motors: &[usize], delta: f64, held: bool, before: f64, seconds: f64) -> Result<Json, String> {
+    if let Some(m) = motors.iter().find(|&&m| m >= 8) {
+        return Err(format!("--motors: {m} is not a motor index (0..7)"));
+    }
+    let mut rc = robot_config(c).map_err(|e| e.to_string())?;
+    rc.fixed_base = held;
+    if held {
+        rc.initial_height = 1.0;
+    }
+    let dt = rc.physics_dt;
+    let mut robot = Robot::new(rc);
+    let mut targets = [FRAC_PI_2; 8];
+    for _ in 0..(before / dt).round() as usize {
+        robot.step(&targets, None, [0.0; 3]);
+    }
+    for &m in motors {
+        targets[m] += delta;
+    }
+    let (mut t, mut angles, mut torques) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..(seconds / dt).round() as usize {
+        let tau = robot.step(&targets, None, [0.0; 3]);
+        t.push((k + 1) as f64 * dt);
+        angles.push(robot.motor_angles().to_vec());
+        torques.push(tau.to_vec());
+    }
+    Ok(json!({"dt": dt, "motors": motors, "delta": delta, "held": held, "t": t, "angles": angles, "torques": torques}))
+}
+
+fn stand(c: &Config, extension: f64, seconds: f64) -> Result<Json, String> {
+    let rc = robot_config(c).map_err(|e| e.to_string())?;
+    let dt = rc.physics_dt;
+    let mut robot = Robot::new(rc);
+    let mut targets = [0.0; 8];
+    for l in 0..4 {
+        let m = leg::motor_angles(l, 0.0, extension);
+        targets[2 * l] = m[0];
+        targets[2 * l + 1] = m[1];
+    }
+    let mut heights = Vec::new();
+    for k in 0..(seconds / dt).round() as usize {
+        robot.step(&targets, None, [0.0; 3]);
+        if (k + 1) % 5 == 0 {
+            heights.push(robot.base_position()[2]);
+        }
+    }
+    Ok(
+        json!({"extension": extension, "seconds": seconds, "height": robot.base_position()[2], "heights_every_10ms": heights, "up_z": robot.up_z()}),
+    )
+}
+
+fn trace(c: &Config, seed: u64, random_actions: Option<u64>, scale: f64) -> Result<Json, String> {
+    let mut env = Minitaur::new(c).map_err(|e| e.to_string())?;
+    let spec = env.spec().clone();
+    let keys = spec.info_keys.clone();
+    let idx = |name: &str| keys.iter().position(|k| k == name).expect("info key");
+    let mut rng = Rng::new(seed);
+    let mut obs = vec![0.0f32; spec.observation.dim()];
+    let mut info = vec![0.0f32; keys.len()];
+    env.reset(&mut rng, &mut obs, &mut info);
+    let x0 = info[idx("distance")];
+    let mut action_rng = random_actions.map(Rng::new);
+    let mut action = vec![0.0f32; spec.action.dim()];
+    let mut rows = Vec::new();
+    let names = [
+        "forward_speed",
+        "target_speed",
+        "tg_frequency",
+        "tg_amplitude",
+        "tg_height",
+        "tg_phase",
+        "distance",
+        "body_height",
+        "yaw",
+        "self_contact_force",
+        "push_force",
+    ];
+    for step in 0..spec.max_episode_steps {
+        if let Some(r) = action_rng.as_mut() {
+            for (i, a) in action.iter_mut().enumerate() {
+                let (lo, hi) = (f64::from(spec.action.low[i]), f64::from(spec.action.high[i]));
+                let mid = (lo + hi) / 2.0;
+                *a = (mid + scale * (r.range(lo, hi) - mid)) as f32;
+            }
+        }
+        let tr = env.step(&action, &mut rng, &mut obs, &mut info);
+        let u: Vec<f64> = (0..4)
+            .flat_map(|l| {
+                [f64::from(info[idx(&format!("swing_{l}"))]), f64::from(info[idx(&format!("extension_{l}"))])]
+            })
+            .collect();
+        let targets: Vec<f64> = (0..4).flat_map(|l| leg::motor_angles(l, u[2 * l], u[2 * l + 1])).collect();
+        let mut row = serde_json::Map::new();
+        row.insert("step".into(), json!(step + 1));
+        row.insert("action".into(), json!(action));
+        row.insert("obs".into(), json!(obs));
+        row.insert("reward".into(), json!(tr.reward));
+        row.insert("u".into(), json!(u));
+        row.insert("targets".into(), json!(targets));
+        row.insert("motor_angles".into(), json!(env.robot().motor_angles()));
+        row.insert("feet".into(), json!(env.robot().foot_positions()));
+        for n in names {
+            row.insert(n.into(), json!(info[idx(n)]));
+        }
+        row.insert("fell".into(), json!(tr.terminated));
+        rows.push(Json::Object(row));
+        if tr.terminated || tr.truncated {
+            break;
+        }
+    }
+    let config: serde_json::Map<String, Json> = c
+        .values()
+        .iter()
+        .map(|(k, v)| {
+            let j = match v {
+                Value::Number(f) => json!(f),
+                Value::Integer(i) => json!(i),
+                Value::Flag(b) => json!(b),
+                Value::Text(s) => json!(s),
+            };
+            (k.clone(), j)
+        })
+        .collect();
+    Ok(json!({"seed": seed, "x0": x0, "control_dt": spec.control_dt, "config": config, "rows": rows}))
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::MotorStep { config, motors, delta, held, before, seconds } => {
+            resolve(config, &[]).and_then(|c| motor_step(&c, motors, *delta, *held, *before, *seconds))
+        }
+        Command::Stand { config, extension, seconds } => {
+            resolve(config, &[]).and_then(|c| stand(&c, *extension, *seconds))
+        }
+        Command::Trace { config, seed, random_actions, action_scale } => {
+            resolve(config, &[]).and_then(|c| trace(&c, *seed, *random_actions, *action_scale))
+        }
+    };
+    match result {
+        Ok(j) => {
+            #[allow(clippy::print_stdout)]
+            {
+                println!("{j}");
+            }
+        }
+        Err(e) => {
+            eprintln!("pmtg-fidelity: {e}");
+            std::process::exit(2);
+        }
+    }
+}

@@ -1,0 +1,96 @@
+"""Every committed policy, here (this project's env, `pmtg-ars eval`) and
+there (the mirror on the reference), pushes on, on the same episode seeds:
+
+    python -m pmtg_reference.transfer [--seeds 1000003,1,2] [--out table.md] [--json out.json]
+
+The success bar (issue 4): no fall and mean |v - v_T| at most 0.08 m/s for
+the slow walk (0.16 for the 0.8 m/s fast walk).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from . import mirror
+
+REPO = Path(__file__).resolve().parents[2]
+POLICIES = [
+    ("slow walk, PMTG", "docs/results/minitaur-walk-pmtg.policy.json", 0.08),
+    ("slow walk, vanilla", "docs/results/minitaur-walk-vanilla.policy.json", 0.08),
+    ("fast walk, PMTG", "docs/results/minitaur-fast-pmtg.policy.json", 0.16),
+    ("bound, PMTG", "docs/results/minitaur-bound-pmtg.policy.json", 0.08),
+]
+
+
+def ars_binary() -> str:
+    env = os.environ.get("PMTG_ARS_BIN")
+    if env:
+        return env
+    for profile in ("release", "debug"):
+        p = REPO / "target" / profile / "pmtg-ars"
+        if p.exists():
+            return str(p)
+    raise FileNotFoundError("pmtg-ars not built: cargo build --release -p pmtg-ars")
+
+
+def here(policy: Path, seed: int, config=()) -> dict:
+    with tempfile.TemporaryDirectory() as d:
+        cmd = [ars_binary(), "eval", "--policy", str(policy), "--seed", str(seed), "--pushes", "true",
+               "--summary-only", "--out", d]
+        for kv in config:
+            cmd += ["--config", kv]
+        subprocess.run(cmd, check=True, capture_output=True, text=True)
+        s = json.loads((Path(d) / "summary.json").read_text())
+    return {"fell": s["fell"], "speed_error": s["mean_abs_speed_error"], "return": s["ret"], "steps": s["steps"]}
+
+
+def there(policy: Path, seed: int) -> dict:
+    return mirror.run_policy(str(policy), seed, pushes=True)
+
+
+def cell(rs, bar) -> str:
+    errs = [r["speed_error"] for r in rs]
+    falls = sum(r["fell"] for r in rs)
+    met = sum((not r["fell"]) and r["speed_error"] <= bar for r in rs)
+    return f"{min(errs):.3f}-{max(errs):.3f} m/s, {falls} falls, {met}/{len(rs)} meet the bar"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="1000003,1,2")
+    ap.add_argument("--policies", default=None, help="name=path,... instead of the committed ones")
+    ap.add_argument("--config", action="append", default=[], help="KEY=VALUE for the 'here' side (e.g. a model option)")
+    ap.add_argument("--out", type=Path)
+    ap.add_argument("--json", type=Path)
+    a = ap.parse_args(argv)
+    seeds = [int(s) for s in a.seeds.split(",")]
+    policies = POLICIES
+    if a.policies:
+        policies = [(kv.split("=", 1)[0], kv.split("=", 1)[1], 0.16 if "fast" in kv else 0.08) for kv in a.policies.split(",")]
+    lines = ["| policy | here: speed error, falls | reference: speed error, falls |", "|---|---|---|"]
+    out = []
+    for name, path, bar in policies:
+        p = (REPO / path) if not Path(path).is_absolute() else Path(path)
+        h = [here(p, s, a.config) for s in seeds]
+        t = [there(p, s) for s in seeds]
+        out.append({"policy": name, "path": str(path), "bar": bar, "seeds": seeds, "here": h, "there": t})
+        lines.append(f"| {name} (`{path}`) | {cell(h, bar)} | {cell(t, bar)} |")
+        print(lines[-1], file=sys.stderr, flush=True)
+    table = "\n".join(lines)
+    print(table)
+    if a.out:
+        a.out.parent.mkdir(parents=True, exist_ok=True)
+        a.out.write_text(f"Episode seeds {a.seeds}, pushes on; bar: no fall and mean |v - v_T| <= 0.08 m/s (0.16 fast).\n\n" + table + "\n")
+    if a.json:
+        a.json.write_text(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,77 @@
+"""The cross-simulator suite as tests: every check of `pmtg_reference.suite`
+asserted at issue 10's tolerance.
+
+The checks that this project's model does not meet yet are marked
+`xfail(strict=True)` with the measured cause (docs/fidelity.md has the
+evidence): the suite runs them, prints both figures, and fails the moment
+one of them starts passing, so the mark cannot go stale silently.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from pmtg_reference import mirror, suite
+
+# (group, case prefix, metric) -> why it is known to fail; see docs/fidelity.md.
+KNOWN_GAPS = {
+    ("TG replay", "walk", "roll std (rad)"): "the reference's rail contact is intermittent and violent (median 0 N, p95 535 N), ours steady (p50 34 N)",
+    ("TG replay", "walk", "pitch std (rad)"): "as the roll std: the reference's rail contact jerks the chassis",
+    ("TG replay", "fast", "forward distance (m)"): "the rail contact brakes the reference's fast walk from 18.5 m to 11.3 m, ours from 19.5 m to 16.7 m",
+    ("TG replay", "fast", "roll std (rad)"): "the reference's rail contact: 0.043 without it, 0.093 with it; ours 0.047",
+    ("TG replay", "fast", "pitch std (rad)"): "the reference's rail contact: 0.016 without it, 0.034 with it; ours 0.018",
+    ("TG replay", "bound", "forward distance (m)"): "the reference's front motors stall in the fast forward swing at t = 0.65 s and it hops backwards; ours sweep through",
+    ("TG replay", "bound", "roll std (rad)"): "follows from the diverging bound",
+    ("TG replay", "bound", "pitch std (rad)"): "follows from the diverging bound",
+}
+
+
+def _params(checks_of):
+    out = []
+    for args, checks in checks_of:
+        for c in checks:
+            key = (c.group, c.case.split(" ")[0], c.metric)
+            marks = [pytest.mark.xfail(strict=True, reason=KNOWN_GAPS[key])] if key in KNOWN_GAPS else []
+            out.append(pytest.param(c, id=f"{c.group}: {c.case}: {c.metric}", marks=marks))
+    return out
+
+
+def _assert(c: suite.Check) -> None:
+    print(c.row())
+    assert c.passed, f"{c.case}, {c.metric}: here {c.ours}, reference {c.reference}, tolerance {c.tolerance}"
+
+
+@pytest.mark.parametrize("check", _params([((n, m, h), suite.motor_step_checks(n, m, h)) for n, m, h in suite.STEPS]))
+def test_motor_step(check):
+    _assert(check)
+
+
+@pytest.mark.parametrize("check", _params([((n, e), suite.stand_checks(n, e)) for n, e in suite.STANDS]))
+def test_standing_height(check):
+    _assert(check)
+
+
+@pytest.mark.parametrize("check", _params([((n,), suite.replay_checks(n)) for n in suite.TG_FILES]))
+def test_tg_replay(check):
+    _assert(check)
+
+
+@pytest.mark.parametrize("check", _params([((), suite.mirror_checks())]))
+def test_mirror_matches_this_projects_env(check):
+    _assert(check)
+
+
+def test_a_policy_file_runs_in_the_mirror():
+    """The committed slow-walk policy runs closed loop in the reference for a
+    short pushed episode, and the mirror reports the success bar's metric."""
+    import json
+    import tempfile
+
+    with open(suite.REPO / "docs/results/minitaur-walk-pmtg.policy.json") as f:
+        policy = json.load(f)
+    policy["config"]["episode_seconds"] = 3.0
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
+        json.dump(policy, f)
+    r = mirror.run_policy(f.name, seed=1000003)
+    assert r["steps"] == 300 and not r["fell"]
+    assert 0.0 <= r["speed_error"] < 0.4
