@@ -100,6 +100,11 @@ struct TrainArgs {
     /// Env config override KEY=VALUE (repeatable), e.g. --config v_max=0.8.
     #[arg(long = "config", value_name = "KEY=VALUE")]
     config: Vec<String>,
+    /// Minitaur domain randomisation, per episode from its seed:
+    /// KEY=LOW:HIGH,... for friction, mass_scale, motor_strength, latency,
+    /// imu_noise, ground_contact_frequency (e.g. friction=0.6:1.2,latency=0:0.02).
+    #[arg(long, value_name = "SPEC")]
+    randomize: Option<String>,
     /// A TOML file with optional [hyper] (ARS settings) and [env] (config) tables;
     /// command-line flags override it.
     #[arg(long)]
@@ -277,6 +282,9 @@ fn train(a: TrainArgs) -> Result<(), String> {
         hyper.validate()?;
         let mut overrides: Overrides = file.env.unwrap_or_default();
         parse_overrides(&a.config, &mut overrides)?;
+        if let Some(spec) = &a.randomize {
+            overrides.extend(pmtg_core::minitaur::env::randomize_overrides(spec)?);
+        }
         let b = backend(&a.target, &a.env, &overrides)?;
         (TrainState::new(hyper, &a.env, b.as_ref()), b)
     };

@@ -40,3 +40,26 @@ def test_reactive_minitaur_and_a_batch(target):
         obs, rewards, term, trunc, infos = venv.step(walk(2))
     assert trunc.all() and infos["_final_obs"].all() and obs.shape == (2, 7)
     venv.close()
+
+
+def test_domain_randomisation_draws_per_episode_from_the_seed(target):
+    """`--randomize` specs (the PPO scripts' and pmtg-ars's syntax) reach the
+    server as typed keys; each episode's values come from its seed."""
+    from pmtg_client.train import randomize_config
+
+    cfg = randomize_config("friction=0.6:1.2,motor_strength=0.8:1.2")
+    assert abs(cfg["friction"] - 0.9) < 1e-12 and abs(cfg["randomize_friction"] - 0.3) < 1e-12
+    env = pmtg_client.make("minitaur", target=target, episode_seconds=0.05, pushes=False, **cfg)
+    _, a = env.reset(seed=5)
+    _, b = env.reset(seed=5)
+    _, c = env.reset(seed=6)
+    assert a["episode_friction"] == b["episode_friction"] != c["episode_friction"]
+    for info in (a, b, c):
+        assert 0.6 <= info["episode_friction"] <= 1.2 and 0.8 <= info["episode_motor_strength"] <= 1.2
+    env.close()
+    import pytest
+
+    with pytest.raises(SystemExit, match="--randomize"):
+        randomize_config("mass=1:2")
+    with pytest.raises(pmtg_client.InvalidArgumentError, match="randomize_friction"):
+        pmtg_client.make("minitaur", target=target, friction=0.1, randomize_friction=0.3)

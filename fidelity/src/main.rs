@@ -73,6 +73,15 @@ enum Command {
         #[arg(long, default_value_t = 3.0)]
         seconds: f64,
     },
+    /// Control steps per second of one env in-process on one thread (the
+    /// zero action: the open-loop TG), for the benchmark beside the reference.
+    Bench {
+        #[command(flatten)]
+        config: ConfigArgs,
+        /// Control steps to time.
+        #[arg(long, default_value_t = 2000)]
+        steps: u32,
+    },
     /// One episode of the env, recorded every control step.
     Trace {
         #[command(flatten)]
@@ -183,6 +192,28 @@ fn stand(c: &Config, extension: f64, seconds: f64) -> Result<Json, String> {
     )
 }
 
+fn bench(c: &Config, steps: u32) -> Result<Json, String> {
+    let mut env = Minitaur::new(c).map_err(|e| e.to_string())?;
+    let spec = env.spec().clone();
+    let mut rng = Rng::new(0);
+    let mut obs = vec![0.0f32; spec.observation.dim()];
+    let mut info = vec![0.0f32; spec.info_keys.len()];
+    let action = vec![0.0f32; spec.action.dim()];
+    env.reset(&mut rng, &mut obs, &mut info);
+    let (mut resets, mut done) = (0u32, 0u32);
+    let t0 = std::time::Instant::now();
+    while done < steps {
+        let tr = env.step(&action, &mut rng, &mut obs, &mut info);
+        done += 1;
+        if tr.terminated || tr.truncated {
+            env.reset(&mut rng, &mut obs, &mut info);
+            resets += 1;
+        }
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    Ok(json!({"steps": steps, "seconds": secs, "steps_per_second": f64::from(steps) / secs, "resets": resets}))
+}
+
 fn trace(c: &Config, seed: u64, random_actions: Option<u64>, scale: f64) -> Result<Json, String> {
     let mut env = Minitaur::new(c).map_err(|e| e.to_string())?;
     let spec = env.spec().clone();
@@ -267,6 +298,7 @@ fn main() {
         Command::Stand { config, extension, seconds } => {
             resolve(config, &[]).and_then(|c| stand(&c, *extension, *seconds))
         }
+        Command::Bench { config, steps } => resolve(config, &[]).and_then(|c| bench(&c, *steps)),
         Command::Trace { config, seed, random_actions, action_scale } => {
             resolve(config, &[]).and_then(|c| trace(&c, *seed, *random_actions, *action_scale))
         }

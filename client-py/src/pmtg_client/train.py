@@ -256,6 +256,32 @@ def _parse_config(pairs: Sequence[str]) -> dict[str, Any]:
     return cfg
 
 
+RANDOMIZABLE = ("friction", "mass_scale", "motor_strength", "latency", "imu_noise", "ground_contact_frequency")
+
+
+def randomize_config(spec: str) -> dict[str, float]:
+    """The Minitaur's randomisation spec as `pmtg-ars train --randomize`
+    takes it (`key=low:high,...`): each range becomes the key's value (its
+    middle) and `randomize_<key>` (its half-width); the server checks the
+    ranges against the keys' bounds. Each episode draws its values from its
+    own seed."""
+    cfg: dict[str, float] = {}
+    for part in (p.strip() for p in spec.split(",")):
+        if not part:
+            continue
+        key, _, rng = part.partition("=")
+        lo, sep, hi = rng.partition(":")
+        try:
+            low, high = float(lo), float(hi)
+        except ValueError:
+            low = high = float("nan")
+        if key not in RANDOMIZABLE or not sep or not low <= high:
+            raise SystemExit(f"--randomize {part!r}: expected KEY=LOW:HIGH with LOW <= HIGH, KEY one of {', '.join(RANDOMIZABLE)}")
+        cfg[key] = (low + high) / 2
+        cfg[f"randomize_{key}"] = (high - low) / 2
+    return cfg
+
+
 def _experiment(args: argparse.Namespace) -> int:
     import torch
 
@@ -267,6 +293,8 @@ def _experiment(args: argparse.Namespace) -> int:
             raise SystemExit(f"--controllers: {c!r} is not one of {', '.join(CONTROLLERS[env_id])}")
     seeds = [int(s) for s in args.seeds.split(",")]
     config = _parse_config(args.config)
+    if getattr(args, "randomize", None):
+        config.update(randomize_config(args.randomize))
     root = pathlib.Path(args.out)
     rows = []
     with server_target(args.target) as target:
@@ -400,6 +428,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         e.add_argument("--steps", type=int, default=steps, help=f"env steps per run (default {steps})")
         e.add_argument("--num-envs", type=int, default=16, help="envs in the batched session (default 16)")
         e.add_argument("--config", action="append", default=[], metavar="KEY=VALUE", help="env config (repeatable)")
+        if env_id == "minitaur":
+            e.add_argument("--randomize", metavar="SPEC",
+                           help="domain randomisation KEY=LOW:HIGH,... (friction, mass_scale, motor_strength, latency, "
+                                "imu_noise, ground_contact_frequency), drawn per episode from its seed")
         e.add_argument("--target", help="a running pmtg-server HOST:PORT (default: start one)")
         e.add_argument("--out", default=f"runs/ppo-{env_id}", help="folder for one sub-folder per run")
         e.add_argument("--tensorboard", help="write TensorBoard logs under this folder")

@@ -30,7 +30,7 @@
 use std::collections::VecDeque;
 use std::f64::consts::TAU;
 
-use crate::config::{Config, ConfigKey, ConfigSchema};
+use crate::config::{Config, ConfigKey, ConfigSchema, Overrides, Value};
 use crate::env::{Env, EnvKind, Transition};
 use crate::error::EnvError;
 use crate::pmtg::PmtgLayer;
@@ -122,16 +122,44 @@ pub fn randomization(schema: &ConfigSchema, c: &Config) -> Result<Vec<Randomized
                 _ => None,
             })
             .expect("randomizable keys are number keys");
+        // A range given as LOW:HIGH comes back as middle +- half-width up to
+        // rounding: allow an ulp-sized slack at the bounds, then clamp.
+        let slack = 1e-9 * (1.0 + min.abs().max(max.abs()));
         let (low, high) = (v - w, v + w);
-        if low < min || high > max {
+        if low < min - slack || high > max + slack {
             return Err(invalid(
                 &name,
                 format!("{key} = {v} +- {w} spans [{low}, {high}], outside {key}'s bounds [{min}, {max}]"),
             ));
         }
-        out.push(Randomized { key: i, low, high });
+        out.push(Randomized { key: i, low: low.max(min), high: high.min(max) });
     }
     Ok(out)
+}
+
+/// Config overrides for a randomisation spec written as the CLIs take it:
+/// `key=low:high[,key=low:high...]`, e.g. `friction=0.6:1.2,latency=0:0.02`.
+/// Each range becomes the key's value (its middle) and `randomize_<key>`
+/// (its half-width); the ranges are checked against the keys' bounds when
+/// the env is created.
+pub fn randomize_overrides(spec: &str) -> Result<Overrides, String> {
+    let mut o = Overrides::new();
+    for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let bad = || format!("--randomize {part:?}: expected KEY=LOW:HIGH, KEY one of {}", RANDOMIZABLE.join(", "));
+        let (key, range) = part.split_once('=').ok_or_else(bad)?;
+        let key = key.trim();
+        if !RANDOMIZABLE.contains(&key) {
+            return Err(bad());
+        }
+        let (lo, hi) = range.split_once(':').ok_or_else(bad)?;
+        let (lo, hi): (f64, f64) = (lo.trim().parse().map_err(|_| bad())?, hi.trim().parse().map_err(|_| bad())?);
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+            return Err(format!("--randomize {part:?}: LOW must be a number at most HIGH"));
+        }
+        o.insert(key.to_owned(), Value::Number((lo + hi) / 2.0));
+        o.insert(format!("randomize_{key}"), Value::Number((hi - lo) / 2.0));
+    }
+    Ok(o)
 }
 
 /// The minitaur env family.
@@ -955,6 +983,24 @@ mod randomization_tests {
         let env = make(&[]).unwrap();
         assert!(!env.spec().info_keys.iter().any(|k| k.starts_with("episode_")));
         assert!(env.s.randomize.is_empty());
+    }
+
+    #[test]
+    fn the_cli_spec_becomes_middle_and_half_width() {
+        let o = randomize_overrides("friction=0.6:1.2, latency=0:0.02").unwrap();
+        assert!(matches!(o["friction"], Value::Number(v) if (v - 0.9).abs() < 1e-12), "{o:?}");
+        assert!(matches!(o["randomize_friction"], Value::Number(w) if (w - 0.3).abs() < 1e-12));
+        assert_eq!(o["randomize_latency"], Value::Number(0.01));
+        // The extreme range of a key round-trips within its bounds.
+        let full = randomize_overrides("friction=0.05:3").unwrap();
+        let pairs: Vec<(&str, f64)> = full
+            .iter()
+            .map(|(k, v)| (k.as_str(), if let Value::Number(x) = v { *x } else { unreachable!() }))
+            .collect();
+        assert_eq!(make(&pairs).unwrap().s.randomize[0].low, 0.05);
+        for bad in ["mass=0.9:1.1", "friction=1.2:0.6", "friction=0.6", "friction=a:b"] {
+            assert!(randomize_overrides(bad).unwrap_err().contains("--randomize"), "{bad}");
+        }
     }
 
     #[test]
