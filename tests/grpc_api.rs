@@ -34,7 +34,7 @@ async fn discovery_lists_envs_with_keys_and_specs() {
     let s = server().await;
     let mut raw = s.client().await.raw();
     let info = raw.get_server_info(proto::GetServerInfoRequest {}).await.unwrap().into_inner();
-    assert_eq!(info.protocol_version, pmtg_core::PROTOCOL_VERSION);
+    assert_eq!(info.protocol_version, pmtg_server::PROTOCOL_VERSION);
     let envs = raw.list_envs(proto::ListEnvsRequest {}).await.unwrap().into_inner().envs;
     let fe = envs.iter().find(|e| e.id == "figure-eight").expect("figure-eight listed");
     let controller = fe.config_keys.iter().find(|k| k.name == "controller").unwrap();

@@ -133,11 +133,15 @@ fn remote_and_in_process_give_identical_curves() {
 
 #[test]
 fn the_minitaur_tg_defaults_are_the_committed_optimize_tg_result() {
+    // The defaults are session 2's walk TG (optimize-tg on the pre-suite
+    // model). Session 3's re-run on the matched model
+    // (docs/results/tg-walk/tg.toml) is not the default: it falls in the
+    // reference after 11.8 s of open-loop walking (docs/fidelity.md).
     #[derive(serde::Deserialize)]
     struct File {
         env: std::collections::BTreeMap<String, pmtg_core::Value>,
     }
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results/tg-walk/tg.toml");
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../reference/tgs/walk-session2.toml");
     let f: File = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     use pmtg_core::EnvKind as _;
     let kind = pmtg_core::minitaur::env::MinitaurKind::new();

@@ -1,5 +1,6 @@
-//! The one domain error type. The server maps each variant to a gRPC status
-//! in one exhaustive `From<EnvError> for tonic::Status`.
+//! The domain's error type. The server wraps it in its own `ServerError`
+//! (with the registry's and the transport's errors) and maps that to gRPC
+//! statuses in one exhaustive `From<ServerError> for tonic::Status`.
 
 use thiserror::Error;
 
@@ -56,41 +57,6 @@ pub enum EnvError {
         "session {session}: env {env} has ended its episode and autoreset is DISABLED; reset it (reset_mask) before stepping"
     )]
     EpisodeEnded { session: String, env: usize },
-
-    /// Client and server protocol majors differ.
-    #[error(
-        "client_protocol_version: {client:?} is not compatible with server protocol {server:?} (major versions differ)"
-    )]
-    ProtocolMismatch { client: String, server: String },
-
-    /// The session id is unknown or the session was closed.
-    #[error("session_id: no open session {id:?} (unknown, closed or reaped after idling)")]
-    SessionNotFound { id: String },
-
-    /// The server's session limit is reached.
-    #[error("sessions: the server holds {open} open sessions, the limit is max_sessions = {limit}")]
-    TooManySessions { open: usize, limit: usize },
-
-    /// A batch larger than the server allows.
-    #[error("num_envs: {requested} exceeds max_envs_per_session = {limit}")]
-    TooManyEnvs { requested: usize, limit: usize },
-
-    /// The server is shutting down and takes no new work.
-    /// A call ran past the server's call timeout; it may still have been applied.
-    #[error(
-        "session {session}: the call ran longer than the server's call timeout of {limit_seconds} s and may still have been applied; reset the session before stepping it again"
-    )]
-    CallTimeout { session: String, limit_seconds: f64 },
-
-    /// An earlier call on this session was cut off (deadline or cancellation)
-    /// after it had started: its effect is unknown.
-    #[error(
-        "session {session}: an earlier call was cut off by its deadline or cancelled while running, so the state is unknown; reset all envs (a Reset without reset_mask) first"
-    )]
-    StateUnknown { session: String },
-
-    #[error("server is shutting down")]
-    ShuttingDown,
 
     /// A bug: an env step panicked or an invariant broke. The session is closed.
     #[error("internal error in session {session}: {message}")]

@@ -25,6 +25,3 @@ pub use env::{Catalog, Env, EnvKind, Transition};
 pub use error::EnvError;
 pub use session::{AutoresetMode, ResetOutput, SeedSpec, Session, StepOutput};
 pub use spec::{EnvSpec, TensorSpec};
-
-/// Protocol version spoken by this build ("MAJOR.MINOR").
-pub const PROTOCOL_VERSION: &str = "1.0";

@@ -22,8 +22,15 @@ from . import experiments as X
 from . import ours
 
 REPO = Path(__file__).resolve().parents[2]
+# Open-loop TGs replayed in both. The session-2 TGs (optimised on the
+# pre-suite model) are frozen copies so that these checks do not move when
+# docs/results is re-run; the current ones are docs/results/tg-*/tg.toml
+# (session 3: optimised on the matched model).
 TG_FILES = {
-    "walk": None,  # the env defaults (docs/results/tg-walk/tg.toml)
+    "walk-s2": REPO / "reference/tgs/walk-session2.toml",
+    "fast-s2": REPO / "reference/tgs/fast-session2.toml",
+    "bound-s2": REPO / "reference/tgs/bound-session2.toml",
+    "walk": REPO / "docs/results/tg-walk/tg.toml",
     "fast": REPO / "docs/results/tg-fast/tg.toml",
     "bound": REPO / "docs/results/tg-bound/tg.toml",
 }

@@ -2,7 +2,9 @@
 
 use std::time::Duration;
 
-use pmtg_core::{AutoresetMode, EnvSpec, Overrides, PROTOCOL_VERSION, ResetOutput, SeedSpec, StepOutput};
+use pmtg_core::{AutoresetMode, EnvSpec, Overrides, ResetOutput, SeedSpec, StepOutput};
+
+use crate::PROTOCOL_VERSION;
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::service::interceptor::InterceptedService;

@@ -1,59 +1,12 @@
-//! Conversions between `pmtg.v1` messages and the domain, and the one
-//! exhaustive mapping of domain errors to gRPC statuses.
+//! Conversions between `pmtg.v1` messages and the domain (the mapping of
+//! errors to statuses is `error.rs`).
 
 use std::collections::{BTreeMap, HashMap};
 
 use pmtg_core::config::KeyKind;
 use pmtg_core::{AutoresetMode, ConfigKey, EnvError, EnvSpec, Overrides, TensorSpec, Value};
-use tonic::{Code, Status};
 
 use crate::proto;
-
-/// Every domain error becomes one status; the message is the error's text,
-/// which names the field, the value and the bound.
-pub(crate) fn status_of(e: EnvError) -> Status {
-    let code = match &e {
-        EnvError::UnknownEnv { .. } | EnvError::SessionNotFound { .. } => Code::NotFound,
-        EnvError::UnknownConfigKey { .. }
-        | EnvError::ConfigType { .. }
-        | EnvError::ConfigRange { .. }
-        | EnvError::ConfigChoice { .. }
-        | EnvError::ConfigInvalid { .. }
-        | EnvError::InvalidArgument { .. }
-        | EnvError::ActionShape { .. }
-        | EnvError::NonFiniteAction { .. }
-        | EnvError::ActionOutOfBounds { .. }
-        | EnvError::TooManyEnvs { .. } => Code::InvalidArgument,
-        EnvError::NotReset { .. }
-        | EnvError::EpisodeEnded { .. }
-        | EnvError::ProtocolMismatch { .. }
-        | EnvError::StateUnknown { .. } => Code::FailedPrecondition,
-        EnvError::CallTimeout { .. } => Code::DeadlineExceeded,
-        EnvError::TooManySessions { .. } => Code::ResourceExhausted,
-        EnvError::ShuttingDown => Code::Unavailable,
-        EnvError::Internal { .. } => Code::Internal,
-    };
-    let message = e.to_string();
-    tracing::debug!(?code, %message, "call refused");
-    Status::new(code, message)
-}
-
-/// Wrapper so handlers can use `?` on domain results (the orphan rule keeps
-/// `From<EnvError> for Status` out of this crate).
-#[derive(Debug)]
-pub(crate) struct ApiError(pub(crate) Status);
-
-impl From<EnvError> for ApiError {
-    fn from(e: EnvError) -> Self {
-        ApiError(status_of(e))
-    }
-}
-
-impl From<ApiError> for Status {
-    fn from(e: ApiError) -> Self {
-        e.0
-    }
-}
 
 /// Packs f32 values as little-endian bytes.
 pub fn encode_f32(values: &[f32]) -> Vec<u8> {
@@ -194,14 +147,5 @@ mod tests {
         assert_eq!(decode_f32(&encode_f32(&v)).unwrap(), v);
         assert!(decode_f32(&[0, 1, 2]).is_none());
         assert_eq!(encode_f32(&[1.0]), 1.0f32.to_le_bytes());
-    }
-
-    #[test]
-    fn error_codes() {
-        let nf = status_of(EnvError::SessionNotFound { id: "x".into() });
-        assert_eq!(nf.code(), Code::NotFound);
-        assert!(nf.message().contains("\"x\""));
-        assert_eq!(status_of(EnvError::TooManySessions { open: 2, limit: 2 }).code(), Code::ResourceExhausted);
-        assert_eq!(status_of(EnvError::NotReset { session: "s".into() }).code(), Code::FailedPrecondition);
     }
 }

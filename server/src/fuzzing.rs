@@ -10,12 +10,13 @@ use pmtg_core::{AutoresetMode, Catalog, EnvError, SeedSpec, Session};
 use prost::Message;
 use tonic::Code;
 
-use crate::conversions::{autoreset_from_proto, overrides_from_proto, status_of};
+use crate::conversions::{autoreset_from_proto, overrides_from_proto};
+use crate::error::ServerError;
 use crate::proto;
 use crate::service::seed_spec;
 
 fn refused(e: EnvError) {
-    let s = status_of(e);
+    let s = tonic::Status::from(ServerError::from(e));
     assert!(
         matches!(s.code(), Code::InvalidArgument | Code::NotFound | Code::FailedPrecondition | Code::ResourceExhausted),
         "a client error must not be {s:?}"

@@ -6,6 +6,7 @@
 
 pub mod client;
 mod conversions;
+mod error;
 pub mod fuzzing;
 mod registry;
 pub mod security;
@@ -21,6 +22,10 @@ use tokio_stream::StreamExt;
 use tokio_stream::wrappers::TcpListenerStream;
 
 pub use conversions::{decode_f32, encode_f32};
+pub use error::ServerError;
+
+/// Protocol version spoken by this build ("MAJOR.MINOR").
+pub const PROTOCOL_VERSION: &str = "1.0";
 pub use registry::{INLINE_STEP_BUDGET, Limits, Registry};
 
 /// The generated `pmtg.v1` messages, server and client.

@@ -14,6 +14,8 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use pmtg_core::{AutoresetMode, Catalog, EnvError, Overrides, SeedSpec, Session};
+
+use crate::error::ServerError;
 use tokio::task::JoinHandle;
 
 /// Sessions whose batched step is estimated below this run on the async
@@ -177,15 +179,17 @@ impl Registry {
     pub(crate) async fn create(
         &self,
         args: CreateArgs,
-    ) -> Result<(String, Arc<tokio::sync::Mutex<Session>>), EnvError> {
+    ) -> Result<(String, Arc<tokio::sync::Mutex<Session>>), ServerError> {
         if self.shutting_down.load(Ordering::SeqCst) {
-            return Err(EnvError::ShuttingDown);
+            return Err(ServerError::ShuttingDown);
         }
         if args.num_envs == 0 {
-            return Err(EnvError::InvalidArgument { field: "num_envs".into(), reason: "must be at least 1".into() });
+            return Err(
+                EnvError::InvalidArgument { field: "num_envs".into(), reason: "must be at least 1".into() }.into()
+            );
         }
         if args.num_envs > self.limits.max_envs_per_session {
-            return Err(EnvError::TooManyEnvs { requested: args.num_envs, limit: self.limits.max_envs_per_session });
+            return Err(ServerError::TooManyEnvs { requested: args.num_envs, limit: self.limits.max_envs_per_session });
         }
         self.check_capacity()?;
         let kind = self.catalog.get(&args.env_id)?.clone();
@@ -209,7 +213,7 @@ impl Registry {
         let mut table = self.table();
         // Re-check under the lock: other creates may have raced us.
         if table.len() >= self.limits.max_sessions {
-            return Err(EnvError::TooManySessions { open: table.len(), limit: self.limits.max_sessions });
+            return Err(ServerError::TooManySessions { open: table.len(), limit: self.limits.max_sessions });
         }
         table.insert(
             id.clone(),
@@ -223,29 +227,29 @@ impl Registry {
         Ok((id, session))
     }
 
-    fn check_capacity(&self) -> Result<(), EnvError> {
+    fn check_capacity(&self) -> Result<(), ServerError> {
         let open = self.len();
         if open >= self.limits.max_sessions {
-            return Err(EnvError::TooManySessions { open, limit: self.limits.max_sessions });
+            return Err(ServerError::TooManySessions { open, limit: self.limits.max_sessions });
         }
         Ok(())
     }
 
-    fn entry(&self, id: &str) -> Result<Arc<Entry>, EnvError> {
-        let e = self.table().get(id).cloned().ok_or_else(|| EnvError::SessionNotFound { id: id.to_owned() })?;
+    fn entry(&self, id: &str) -> Result<Arc<Entry>, ServerError> {
+        let e = self.table().get(id).cloned().ok_or_else(|| ServerError::SessionNotFound { id: id.to_owned() })?;
         e.touch();
         Ok(e)
     }
 
     /// Closes a session.
-    pub(crate) fn close(&self, id: &str) -> Result<(), EnvError> {
+    pub(crate) fn close(&self, id: &str) -> Result<(), ServerError> {
         let removed = self.table().remove(id);
         match removed {
             Some(_) => {
                 tracing::info!(session = %id, "session closed");
                 Ok(())
             }
-            None => Err(EnvError::SessionNotFound { id: id.to_owned() }),
+            None => Err(ServerError::SessionNotFound { id: id.to_owned() }),
         }
     }
 
@@ -256,7 +260,7 @@ impl Registry {
     /// DEADLINE_EXCEEDED, and since the work still finishes in the
     /// background, the session is marked state-unknown (so is it when the
     /// caller goes away mid-call); then only a full reset is accepted.
-    pub(crate) async fn with_session<T, F>(&self, id: &str, kind: CallKind, f: F) -> Result<T, EnvError>
+    pub(crate) async fn with_session<T, F>(&self, id: &str, kind: CallKind, f: F) -> Result<T, ServerError>
     where
         T: Send + 'static,
         F: FnOnce(&mut Session) -> Result<T, EnvError> + Send + 'static,
@@ -264,7 +268,7 @@ impl Registry {
         let entry = self.entry(id)?;
         let mut guard = entry.session.clone().lock_owned().await;
         if kind != CallKind::FullReset && entry.state_unknown.load(Ordering::SeqCst) {
-            return Err(EnvError::StateUnknown { session: id.to_owned() });
+            return Err(ServerError::StateUnknown { session: id.to_owned() });
         }
         let result = if guard.step_cost_hint() <= INLINE_STEP_BUDGET {
             // Cheaper than the hand-off to the blocking pool (~50 us of thread
@@ -283,7 +287,7 @@ impl Registry {
                         entry.touch();
                         tracing::warn!(session = %id, ?limit, "session call timed out; its state is now unknown");
                         // The guard stays armed: the state is unknown.
-                        return Err(EnvError::CallTimeout {
+                        return Err(ServerError::CallTimeout {
                             session: id.to_owned(),
                             limit_seconds: limit.as_secs_f64(),
                         });
@@ -304,16 +308,16 @@ impl Registry {
             EnvError::Internal { session: id.to_owned(), message }
         };
         match result {
-            Ok(Ok(r)) => r,
+            Ok(Ok(r)) => r.map_err(ServerError::from),
             Ok(Err(panic)) => {
                 let msg = panic
                     .downcast_ref::<&str>()
                     .map(|s| (*s).to_owned())
                     .or_else(|| panic.downcast_ref::<String>().cloned())
                     .unwrap_or_else(|| "unknown panic".into());
-                Err(internal(format!("env step panicked: {msg}")))
+                Err(internal(format!("env step panicked: {msg}")).into())
             }
-            Err(join) => Err(internal(format!("blocking task failed: {join}"))),
+            Err(join) => Err(internal(format!("blocking task failed: {join}")).into()),
         }
     }
 

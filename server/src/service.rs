@@ -2,15 +2,17 @@
 
 use std::sync::Arc;
 
-use pmtg_core::{PROTOCOL_VERSION, SeedSpec, env::describe};
+use pmtg_core::{SeedSpec, env::describe};
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status, Streaming};
 
+use crate::PROTOCOL_VERSION;
 use crate::conversions::{
-    ApiError, autoreset_from_proto, autoreset_to_proto, config_to_proto, encode_f32, key_to_proto,
-    overrides_from_proto, spec_to_proto,
+    autoreset_from_proto, autoreset_to_proto, config_to_proto, encode_f32, key_to_proto, overrides_from_proto,
+    spec_to_proto,
 };
+use crate::error::ServerError;
 use crate::proto::{self, env_service_server::EnvService};
 use crate::registry::{CallKind, CreateArgs, Registry};
 use pmtg_core::EnvError;
@@ -43,11 +45,11 @@ fn major(v: &str) -> &str {
 
 impl EnvServiceImpl {
     pub(crate) fn new(registry: Arc<Registry>, auth_required: bool) -> Self {
-        let envs = Self::describe_all(&registry).map_err(|ApiError(status)| status);
+        let envs = Self::describe_all(&registry).map_err(Status::from);
         Self { registry, envs, auth_required }
     }
 
-    fn describe_all(registry: &Registry) -> Result<proto::ListEnvsResponse, ApiError> {
+    fn describe_all(registry: &Registry) -> Result<proto::ListEnvsResponse, ServerError> {
         let envs = registry
             .catalog()
             .kinds()
@@ -65,7 +67,7 @@ impl EnvServiceImpl {
         Ok(proto::ListEnvsResponse { envs })
     }
 
-    async fn do_describe(&self, req: proto::DescribeEnvRequest) -> Result<proto::DescribeEnvResponse, ApiError> {
+    async fn do_describe(&self, req: proto::DescribeEnvRequest) -> Result<proto::DescribeEnvResponse, ServerError> {
         let kind = self.registry.catalog().get(&req.env_id)?.clone();
         let overrides = overrides_from_proto(req.config)?;
         let (config, spec) = tokio::task::spawn_blocking(move || describe(kind.as_ref(), &overrides))
@@ -77,13 +79,12 @@ impl EnvServiceImpl {
     async fn do_create(
         &self,
         req: proto::CreateSessionRequest,
-    ) -> Result<(String, proto::CreateSessionResponse), ApiError> {
+    ) -> Result<(String, proto::CreateSessionResponse), ServerError> {
         if !req.client_protocol_version.is_empty() && major(&req.client_protocol_version) != major(PROTOCOL_VERSION) {
-            return Err(EnvError::ProtocolMismatch {
+            return Err(ServerError::ProtocolMismatch {
                 client: req.client_protocol_version,
                 server: PROTOCOL_VERSION.to_owned(),
-            }
-            .into());
+            });
         }
         let args = CreateArgs {
             env_id: req.env_id,
@@ -106,7 +107,7 @@ impl EnvServiceImpl {
         Ok((id, resp))
     }
 
-    async fn do_reset(&self, req: proto::ResetRequest) -> Result<proto::ResetResponse, ApiError> {
+    async fn do_reset(&self, req: proto::ResetRequest) -> Result<proto::ResetResponse, ServerError> {
         let seeds = seed_spec(req.seed, req.seeds)?;
         let mask: Option<Vec<bool>> =
             (!req.reset_mask.is_empty()).then(|| req.reset_mask.iter().map(|&b| b != 0).collect());
@@ -115,7 +116,7 @@ impl EnvServiceImpl {
         Ok(proto::ResetResponse { observations: encode_f32(&out.observations), infos: encode_f32(&out.infos) })
     }
 
-    async fn do_step(&self, req: proto::StepRequest) -> Result<proto::StepResponse, ApiError> {
+    async fn do_step(&self, req: proto::StepRequest) -> Result<proto::StepResponse, ServerError> {
         let bytes = req.actions;
         let out = self
             .registry
@@ -135,7 +136,7 @@ impl EnvServiceImpl {
         })
     }
 
-    fn do_close(&self, req: proto::CloseSessionRequest) -> Result<proto::CloseSessionResponse, ApiError> {
+    fn do_close(&self, req: proto::CloseSessionRequest) -> Result<proto::CloseSessionResponse, ServerError> {
         self.registry.close(&req.session_id)?;
         Ok(proto::CloseSessionResponse {})
     }
@@ -155,9 +156,13 @@ impl EnvServiceImpl {
                 owned.retain(|id| *id != r.session_id);
                 self.do_close(r).map(Rs::Close)
             }
-            None => Err(ApiError(Status::invalid_argument("request: no request set (create, reset, step or close)"))),
+            None => Err(ServerError::from(EnvError::InvalidArgument {
+                field: "request".into(),
+                reason: "no request set (create, reset, step or close)".into(),
+            })),
         };
-        let response = result.unwrap_or_else(|ApiError(status)| {
+        let response = result.unwrap_or_else(|e| {
+            let status = Status::from(e);
             Rs::Error(proto::Error { code: status.code() as i32, message: status.message().to_owned() })
         });
         proto::SessionResponse { response: Some(response) }
