@@ -435,6 +435,39 @@ impl Robot {
         Self { world, chassis, uppers, lowers, forward, foot_anchor, config, blown_up: false }
     }
 
+    /// The link-link contact pairs with a non-zero impulse in the last physics
+    /// step, as (body name, body name, force in N, the first contact point in
+    /// the chassis frame), for diagnostics.
+    pub fn self_contacts(&self) -> Vec<(String, String, f64, [f64; 3])> {
+        let names = body_names();
+        let robot: Vec<RigidBodyHandle> = std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers).collect();
+        let name_of =
+            |h: Option<RigidBodyHandle>| h.and_then(|h| robot.iter().position(|r| *r == h)).map(|i| names[i].clone());
+        let mut out = Vec::new();
+        for pair in self.world.narrow_phase.contact_pairs() {
+            let (Some(c1), Some(c2)) =
+                (self.world.colliders.get(pair.collider1), self.world.colliders.get(pair.collider2))
+            else {
+                continue;
+            };
+            if let (Some(a), Some(b)) = (name_of(c1.parent()), name_of(c2.parent())) {
+                let f = f64::from(pair.total_impulse_magnitude()) / self.config.physics_dt;
+                if f > 0.0 {
+                    // Where: the first contact point, in the chassis frame.
+                    let at = pair
+                        .manifolds()
+                        .iter()
+                        .flat_map(|m| m.points.first().map(|p| c1.position().transform_point(p.local_p1)))
+                        .next()
+                        .map(|w| self.body(self.chassis).position().inverse_transform_point(w));
+                    let at = at.map_or([f64::NAN; 3], |p| [p.x, p.y, p.z].map(f64::from));
+                    out.push((a, b, f, at));
+                }
+            }
+        }
+        out
+    }
+
     /// Total normal force (N) of the contacts between robot links in the last
     /// physics step (0 without self-collision).
     pub fn self_contact_force(&self) -> f64 {
