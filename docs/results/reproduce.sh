@@ -19,9 +19,11 @@ if [ "$what" = tg ] || [ "$what" = all ]; then
 fi
 
 if [ "$what" = ars ] || [ "$what" = all ]; then
-  # ARS, 8 directions, 1,000-rollout budget; the walk TG is the env default.
-  for s in 1 2 3; do $A train --seed $s --out runs/walk-pmtg-seed$s; done
-  $A train --seed 1 --config controller=reactive --out runs/walk-vanilla-seed1
+  # ARS, 8 directions, 1,000-rollout budget, on the matched model (session 3).
+  # The slow walk from the re-optimised walk TG, and from session 2's (the env default).
+  for s in 1 2 3; do $A train --seed $s --config-file docs/results/tg-walk/tg.toml --out runs/walk-pmtg-seed$s; done
+  for s in 1 2; do $A train --seed $s --out runs/walk-pmtg-s2tg-seed$s; done
+  for s in 1 2 3; do $A train --seed $s --config controller=reactive --out runs/walk-vanilla-seed$s; done
   $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --out runs/fast-pmtg-seed1
   $A train --seed 1 --config-file docs/results/tg-bound/tg.toml --out runs/bound-pmtg-seed1
 fi
@@ -33,28 +35,7 @@ fi
 
 if [ "$what" = figures ] || [ "$what" = all ]; then
   R=docs/results
-  python3 $R/summarize.py runs/walk-pmtg-seed{1,2,3} runs/walk-vanilla-seed1 runs/fast-pmtg-seed1 runs/bound-pmtg-seed1 > $R/summary.txt
-  for r in walk-pmtg-seed1 walk-pmtg-seed2 walk-pmtg-seed3 walk-vanilla-seed1 fast-pmtg-seed1 bound-pmtg-seed1; do
-    cp runs/$r/curve.csv $R/minitaur-$r.csv
-  done
-  cp runs/walk-pmtg-seed1/policy.json $R/minitaur-walk-pmtg.policy.json
-  cp runs/walk-vanilla-seed1/policy.json $R/minitaur-walk-vanilla.policy.json
-  cp runs/fast-pmtg-seed1/policy.json $R/minitaur-fast-pmtg.policy.json
-  cp runs/bound-pmtg-seed1/policy.json $R/minitaur-bound-pmtg.policy.json
-  $A plot --title "Minitaur slow walk (ARS, linear policy, 8 directions)" \
-    --series "PMTG=runs/walk-pmtg-seed1,runs/walk-pmtg-seed2,runs/walk-pmtg-seed3" \
-    --series "vanilla=runs/walk-vanilla-seed1" --out $R/minitaur-walk-curves.png
-  $A plot --title "Minitaur slow walk: evaluation speed error (m/s)" --column eval_speed_error \
-    --series "PMTG=runs/walk-pmtg-seed1,runs/walk-pmtg-seed2,runs/walk-pmtg-seed3" \
-    --series "vanilla=runs/walk-vanilla-seed1" --out $R/minitaur-walk-speed-error.png
-  $A plot --title "Minitaur fast walk (0.8 m/s) and bound (ARS, PMTG)" \
-    --series "fast walk=runs/fast-pmtg-seed1" --series "bound=runs/bound-pmtg-seed1" --out $R/minitaur-fast-bound-curves.png
-  for p in walk-pmtg walk-vanilla fast-pmtg bound-pmtg; do
-    $A eval --policy $R/minitaur-$p.policy.json --gif-every 10 --out runs/eval-$p
-    for f in speed.png tg_params.png swing.png summary.json episode.gif; do
-      [ -f runs/eval-$p/$f ] && cp runs/eval-$p/$f $R/minitaur-$p-${f/./.}
-    done
-  done
+  bash docs/results/collect.sh
   # Robustness: the final slow-walk policies on five more pushed episodes.
   for p in walk-pmtg walk-vanilla; do
     for seed in 1 2 3 4 5; do

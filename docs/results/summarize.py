@@ -42,3 +42,12 @@ if __name__ == "__main__":
               f"success bar first met at {s['first_success_rollouts']} rollouts ({s['successful_evals']} successful evals); "
               f"best eval return {s['best_eval'][0]:.1f} (speed error {s['best_eval'][1]:.3f}, fell {s['best_eval'][2]}); "
               f"last {s['last_eval'][0]:.1f} (speed error {s['last_eval'][1]:.3f}, fell {s['last_eval'][2]})")
+
+
+def markdown_row(label: str, run: pathlib.Path) -> str:
+    """One row of docs/results/README.md's ARS table."""
+    s = summarize(run)
+    first = f"**{s['first_success_rollouts']} rollouts**" if s["first_success_rollouts"] else f"not within {s['rollouts']}"
+    b, l = s["best_eval"], s["last_eval"]
+    return (f"| {label} | {first} | {s['successful_evals']} of {s['rollouts'] // 16} | {b[0]:.1f} ({b[1]:.3f} m/s) | "
+            f"{l[0]:.1f} ({l[1]:.3f} m/s{', fell' if l[2] else ''}) | {s['wall_s']:.0f} s |")
