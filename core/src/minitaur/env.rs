@@ -40,7 +40,7 @@ use crate::tg::{self, LegTg, LegTgConstants, LegTgParams, TrajectoryGenerator};
 
 use super::leg;
 use super::motor::Motor;
-use super::robot::{ChainLayout, FootShape, ModelOptions, Robot, RobotConfig, body_names};
+use super::robot::{ChainLayout, FootShape, ModelOptions, Robot, RobotConfig, SelfCollisionPairs, body_names};
 
 /// Env id.
 pub const ID: &str = "minitaur";
@@ -223,6 +223,12 @@ impl MinitaurKind {
                         "self_collision",
                         "robot links collide with each other (chassis, side rails, upper and lower links), as the reference loads the robot",
                         true,
+                    ),
+                    K::choice(
+                        "self_collision_pairs",
+                        "with self_collision: all (every pair but parent and child, as the reference) or rails (only the side rails and the upper links)",
+                        "all",
+                        &["all", "rails"],
                     ),
                     K::choice(
                         "foot_shape",
@@ -471,6 +477,11 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
         motor: Motor { strength: c.number("motor_strength"), ..motor },
         model: ModelOptions {
             self_collision: c.flag("self_collision"),
+            self_collision_pairs: if c.choice("self_collision_pairs") == "rails" {
+                SelfCollisionPairs::RailsAndUpperLinks
+            } else {
+                SelfCollisionPairs::All
+            },
             foot: if c.choice("foot_shape") == "box" { FootShape::Box } else { FootShape::Capsule },
             chains: if c.choice("chain_layout") == "reference" {
                 ChainLayout::Reference

@@ -86,6 +86,16 @@ pub struct RobotConfig {
     pub model: ModelOptions,
 }
 
+/// Which robot link pairs collide under self-collision.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SelfCollisionPairs {
+    /// Every pair but parent and child, as `URDF_USE_SELF_COLLISION` has it.
+    All,
+    /// Only the side rails' plates and the upper links: the one pair kind with
+    /// force in the reference's walk (`docs/fidelity.md`).
+    RailsAndUpperLinks,
+}
+
 /// Lower-link (foot) collision geometry.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FootShape {
@@ -116,6 +126,8 @@ pub struct ModelOptions {
     /// the reference's walk the upper links of the back legs' inner chains
     /// rub on the rails in almost every step.
     pub self_collision: bool,
+    /// Which link pairs collide under self-collision.
+    pub self_collision_pairs: SelfCollisionPairs,
     /// Foot geometry.
     pub foot: FootShape,
     /// Lateral chain layout.
@@ -141,6 +153,7 @@ impl ModelOptions {
     /// This project's model before the cross-simulator suite.
     pub const LEGACY: Self = Self {
         self_collision: false,
+        self_collision_pairs: SelfCollisionPairs::All,
         foot: FootShape::Capsule,
         chains: ChainLayout::Mirrored,
         rotor_inertia_quirk: false,
@@ -155,6 +168,7 @@ impl Default for ModelOptions {
     fn default() -> Self {
         Self {
             self_collision: true,
+            self_collision_pairs: SelfCollisionPairs::All,
             foot: FootShape::Box,
             chains: ChainLayout::Reference,
             rotor_inertia_quirk: true,
@@ -280,6 +294,29 @@ impl Robot {
         // Robot colliders meet the ground, and each other with self-collision.
         let robot_filter = if model.self_collision { Group::GROUP_1 | Group::GROUP_2 } else { Group::GROUP_2 };
         let robot_groups = InteractionGroups::new(Group::GROUP_1, robot_filter, InteractionTestMode::And);
+        // With only rails and upper links colliding, the rails also carry
+        // GROUP_3 and the upper links GROUP_4, each seeing the other; every
+        // other robot collider meets the ground only.
+        let narrow = model.self_collision && model.self_collision_pairs == SelfCollisionPairs::RailsAndUpperLinks;
+        let only_ground = InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
+        let (base_groups, rail_groups, upper_groups, lower_groups) = if narrow {
+            (
+                only_ground,
+                InteractionGroups::new(
+                    Group::GROUP_1 | Group::GROUP_3,
+                    Group::GROUP_2 | Group::GROUP_4,
+                    InteractionTestMode::And,
+                ),
+                InteractionGroups::new(
+                    Group::GROUP_1 | Group::GROUP_4,
+                    Group::GROUP_2 | Group::GROUP_3,
+                    InteractionTestMode::And,
+                ),
+                only_ground,
+            )
+        } else {
+            (robot_groups, robot_groups, robot_groups, robot_groups)
+        };
         let ground_groups = InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And);
         // The reference multiplies friction coefficients; the legacy model averaged them.
         let combine =
@@ -311,9 +348,9 @@ impl Robot {
                 .can_sleep(false),
         );
         let mut chassis_boxes = vec![
-            (Vector::new(0.165, 0.05, 0.035), Vector::ZERO),
-            (Vector::new(0.085, 0.05, 0.025), Vector::new(0.0, 0.10, 0.0)),
-            (Vector::new(0.085, 0.05, 0.025), Vector::new(0.0, -0.10, 0.0)),
+            (Vector::new(0.165, 0.05, 0.035), Vector::ZERO, base_groups),
+            (Vector::new(0.085, 0.05, 0.025), Vector::new(0.0, 0.10, 0.0), base_groups),
+            (Vector::new(0.085, 0.05, 0.025), Vector::new(0.0, -0.10, 0.0), base_groups),
         ];
         if model.self_collision {
             // The rails' plates, unrolled (the reference rolls rails and hip
@@ -321,17 +358,21 @@ impl Robot {
             // there, as here where neither is rolled).
             for (y, z) in RAIL_PLATES {
                 for side in [1.0f32, -1.0] {
-                    chassis_boxes.push((Vector::new(0.17, 0.005, 0.02), Vector::new(0.0, side * y, side * z)));
+                    chassis_boxes.push((
+                        Vector::new(0.17, 0.005, 0.02),
+                        Vector::new(0.0, side * y, side * z),
+                        rail_groups,
+                    ));
                 }
             }
         }
-        for (half, offset) in chassis_boxes {
+        for (half, offset, groups) in chassis_boxes {
             let c = ColliderBuilder::cuboid(half.x, half.y, half.z)
                 .translation(offset)
                 .density(0.0)
                 .friction(LINK_FRICTION)
                 .friction_combine_rule(combine)
-                .collision_groups(robot_groups);
+                .collision_groups(groups);
             world.colliders.insert_with_parent(c, chassis, &mut world.bodies);
         }
 
@@ -373,7 +414,7 @@ impl Robot {
                         .density(0.0)
                         .friction(LINK_FRICTION)
                         .friction_combine_rule(combine)
-                        .collision_groups(robot_groups);
+                        .collision_groups(upper_groups);
                     world.colliders.insert_with_parent(c, upper, &mut world.bodies);
                 }
                 let knee_local = Vector::new(dir * UPPER_LINK as f32, 0.0, 0.0);
@@ -404,7 +445,7 @@ impl Robot {
                     .friction(config.friction as f32)
                     .friction_combine_rule(combine)
                     .restitution(0.0)
-                    .collision_groups(robot_groups);
+                    .collision_groups(lower_groups);
                 world.colliders.insert_with_parent(foot_collider, lower, &mut world.bodies);
 
                 // Hip joints keep contacts on under self-collision: the
