@@ -13,16 +13,21 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 
 
-def binary() -> str:
-    """`$PMTG_FIDELITY_BIN`, else the release build, else the debug build."""
-    env = os.environ.get("PMTG_FIDELITY_BIN")
+def built_binary(name: str, env_var: str) -> str:
+    """`$env_var`, else this checkout's release build of `name`, else its debug build."""
+    env = os.environ.get(env_var)
     if env:
         return env
     for profile in ("release", "debug"):
-        p = REPO / "target" / profile / "pmtg-fidelity"
+        p = REPO / "target" / profile / name
         if p.exists():
             return str(p)
-    raise FileNotFoundError("pmtg-fidelity not built: cargo build --release -p pmtg-fidelity")
+    raise FileNotFoundError(f"{name} not built: cargo build --release -p {name}")
+
+
+def binary() -> str:
+    """The `pmtg-fidelity` binary (`$PMTG_FIDELITY_BIN` overrides)."""
+    return built_binary("pmtg-fidelity", "PMTG_FIDELITY_BIN")
 
 
 def run(*args: str, config: dict | None = None, config_file: str | None = None) -> dict:

@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from . import mirror
+from . import mirror, ours
 
 REPO = Path(__file__).resolve().parents[2]
 POLICIES = [
@@ -29,14 +28,8 @@ POLICIES = [
 
 
 def ars_binary() -> str:
-    env = os.environ.get("PMTG_ARS_BIN")
-    if env:
-        return env
-    for profile in ("release", "debug"):
-        p = REPO / "target" / profile / "pmtg-ars"
-        if p.exists():
-            return str(p)
-    raise FileNotFoundError("pmtg-ars not built: cargo build --release -p pmtg-ars")
+    """The `pmtg-ars` binary (`$PMTG_ARS_BIN` overrides)."""
+    return ours.built_binary("pmtg-ars", "PMTG_ARS_BIN")
 
 
 def here(policy: Path, seed: int, config=()) -> dict:

@@ -91,11 +91,45 @@ const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisation of <key
 pub const RANDOMIZABLE: [&str; 6] =
     ["friction", "mass_scale", "motor_strength", "latency", "imu_noise", "ground_contact_frequency"];
 
-/// One randomised key: its index in [`RANDOMIZABLE`] and its range.
+/// A key that may be randomised per episode, in [`RANDOMIZABLE`] order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RandomKey {
+    /// `friction`.
+    Friction,
+    /// `mass_scale`.
+    MassScale,
+    /// `motor_strength`.
+    MotorStrength,
+    /// `latency`.
+    Latency,
+    /// `imu_noise`.
+    ImuNoise,
+    /// `ground_contact_frequency`.
+    GroundContactFrequency,
+}
+
+impl RandomKey {
+    /// Every randomizable key, in draw order.
+    pub const ALL: [RandomKey; 6] = [
+        RandomKey::Friction,
+        RandomKey::MassScale,
+        RandomKey::MotorStrength,
+        RandomKey::Latency,
+        RandomKey::ImuNoise,
+        RandomKey::GroundContactFrequency,
+    ];
+
+    /// The config key's name.
+    pub fn name(self) -> &'static str {
+        RANDOMIZABLE[self as usize]
+    }
+}
+
+/// One randomised key and its range.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Randomized {
-    /// Index in [`RANDOMIZABLE`].
-    pub key: usize,
+    /// The key.
+    pub key: RandomKey,
     /// Lowest value.
     pub low: f64,
     /// Highest value.
@@ -106,7 +140,8 @@ pub struct Randomized {
 /// `randomize_<key>`, its range checked against the key's bounds.
 pub fn randomization(schema: &ConfigSchema, c: &Config) -> Result<Vec<Randomized>, EnvError> {
     let mut out = Vec::new();
-    for (i, key) in RANDOMIZABLE.iter().enumerate() {
+    for random_key in RandomKey::ALL {
+        let key = random_key.name();
         let name = format!("randomize_{key}");
         let w = c.number(&name);
         if w <= 0.0 {
@@ -116,7 +151,7 @@ pub fn randomization(schema: &ConfigSchema, c: &Config) -> Result<Vec<Randomized
         let (min, max) = schema
             .keys
             .iter()
-            .find(|k| k.name == *key)
+            .find(|k| k.name == key)
             .and_then(|k| match k.kind {
                 crate::config::KeyKind::Number { min, max, .. } => Some((min, max)),
                 _ => None,
@@ -132,7 +167,7 @@ pub fn randomization(schema: &ConfigSchema, c: &Config) -> Result<Vec<Randomized
                 format!("{key} = {v} +- {w} spans [{low}, {high}], outside {key}'s bounds [{min}, {max}]"),
             ));
         }
-        out.push(Randomized { key: i, low: low.max(min), high: high.min(max) });
+        out.push(Randomized { key: random_key, low: low.max(min), high: high.min(max) });
     }
     Ok(out)
 }
@@ -557,7 +592,7 @@ impl Minitaur {
             robot,
             randomize: randomization(MinitaurKind::new().schema(), c)?,
         };
-        if let Some(r) = s.randomize.iter().find(|r| RANDOMIZABLE[r.key] == "mass_scale") {
+        if let Some(r) = s.randomize.iter().find(|r| r.key == RandomKey::MassScale) {
             // The lightest robot of the range must keep the explicit PD stable.
             let ratio = super::robot::pd_stability_ratio(&s.robot.motor, physics_dt) / r.low;
             if ratio >= 2.0 {
@@ -618,7 +653,7 @@ impl Minitaur {
             info_keys.extend(["push_x", "push_y", "push_z"].map(String::from));
         }
         for r in &s.randomize {
-            info_keys.push(format!("episode_{}", RANDOMIZABLE[r.key]));
+            info_keys.push(format!("episode_{}", r.key.name()));
         }
         let spec = EnvSpec { observation, action, info_keys, max_episode_steps: max_steps, control_dt };
         let obs_dim = spec.observation.dim();
@@ -783,14 +818,13 @@ impl Minitaur {
         for r in &self.s.randomize {
             let v = rng.range(r.low, r.high);
             self.drawn.push(v);
-            match RANDOMIZABLE[r.key] {
-                "friction" => robot.friction = v,
-                "mass_scale" => robot.mass_scale = v,
-                "motor_strength" => robot.motor.strength = v,
-                "latency" => self.ep.latency = v,
-                "imu_noise" => self.ep.imu_noise = v,
-                "ground_contact_frequency" => robot.model.ground_contact_frequency = v,
-                other => unreachable!("{other} is not randomizable"),
+            match r.key {
+                RandomKey::Friction => robot.friction = v,
+                RandomKey::MassScale => robot.mass_scale = v,
+                RandomKey::MotorStrength => robot.motor.strength = v,
+                RandomKey::Latency => self.ep.latency = v,
+                RandomKey::ImuNoise => self.ep.imu_noise = v,
+                RandomKey::GroundContactFrequency => robot.model.ground_contact_frequency = v,
             }
         }
         robot

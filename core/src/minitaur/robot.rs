@@ -476,34 +476,41 @@ impl Robot {
         Self { world, chassis, uppers, lowers, forward, foot_anchor, config, blown_up: false }
     }
 
+    /// Every body's handle, in [`body_names`] order: the chassis, the upper
+    /// bodies, the lower links.
+    fn handles(&self) -> impl Iterator<Item = RigidBodyHandle> + '_ {
+        std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers)
+    }
+
+    /// The contact pairs between two robot bodies, with each body's index in
+    /// [`Robot::handles`] order and the pair's collider 1.
+    fn robot_contact_pairs(&self) -> impl Iterator<Item = (usize, usize, &Collider, &ContactPair)> + '_ {
+        let index = |h: Option<RigidBodyHandle>| h.and_then(|h| self.handles().position(|r| r == h));
+        self.world.narrow_phase.contact_pairs().filter_map(move |pair| {
+            let c1 = self.world.colliders.get(pair.collider1)?;
+            let c2 = self.world.colliders.get(pair.collider2)?;
+            Some((index(c1.parent())?, index(c2.parent())?, c1, pair))
+        })
+    }
+
     /// The link-link contact pairs with a non-zero impulse in the last physics
     /// step, as (body name, body name, force in N, the first contact point in
     /// the chassis frame), for diagnostics.
     pub fn self_contacts(&self) -> Vec<(String, String, f64, [f64; 3])> {
         let names = body_names();
-        let robot: Vec<RigidBodyHandle> = std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers).collect();
-        let name_of =
-            |h: Option<RigidBodyHandle>| h.and_then(|h| robot.iter().position(|r| *r == h)).map(|i| names[i].clone());
         let mut out = Vec::new();
-        for pair in self.world.narrow_phase.contact_pairs() {
-            let (Some(c1), Some(c2)) =
-                (self.world.colliders.get(pair.collider1), self.world.colliders.get(pair.collider2))
-            else {
-                continue;
-            };
-            if let (Some(a), Some(b)) = (name_of(c1.parent()), name_of(c2.parent())) {
-                let f = f64::from(pair.total_impulse_magnitude()) / self.config.physics_dt;
-                if f > 0.0 {
-                    // Where: the first contact point, in the chassis frame.
-                    let at = pair
-                        .manifolds()
-                        .iter()
-                        .flat_map(|m| m.points.first().map(|p| c1.position().transform_point(p.local_p1)))
-                        .next()
-                        .map(|w| self.body(self.chassis).position().inverse_transform_point(w));
-                    let at = at.map_or([f64::NAN; 3], |p| [p.x, p.y, p.z].map(f64::from));
-                    out.push((a, b, f, at));
-                }
+        for (a, b, c1, pair) in self.robot_contact_pairs() {
+            let f = f64::from(pair.total_impulse_magnitude()) / self.config.physics_dt;
+            if f > 0.0 {
+                // Where: the first contact point, in the chassis frame.
+                let at = pair
+                    .manifolds()
+                    .iter()
+                    .flat_map(|m| m.points.first().map(|p| c1.position().transform_point(p.local_p1)))
+                    .next()
+                    .map(|w| self.body(self.chassis).position().inverse_transform_point(w));
+                let at = at.map_or([f64::NAN; 3], |p| [p.x, p.y, p.z].map(f64::from));
+                out.push((names[a].clone(), names[b].clone(), f, at));
             }
         }
         out
@@ -512,19 +519,9 @@ impl Robot {
     /// Total normal force (N) of the contacts between robot links in the last
     /// physics step (0 without self-collision).
     pub fn self_contact_force(&self) -> f64 {
-        let robot: Vec<RigidBodyHandle> = std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers).collect();
-        let mut impulse = 0.0f64;
-        for pair in self.world.narrow_phase.contact_pairs() {
-            let (Some(c1), Some(c2)) =
-                (self.world.colliders.get(pair.collider1), self.world.colliders.get(pair.collider2))
-            else {
-                continue;
-            };
-            let both_robot = [c1.parent(), c2.parent()].iter().all(|p| p.is_some_and(|h| robot.contains(&h)));
-            if both_robot {
-                impulse += f64::from(pair.total_impulse_magnitude());
-            }
-        }
+        let impulse = self
+            .robot_contact_pairs()
+            .fold(0.0f64, |sum, (_, _, _, pair)| sum + f64::from(pair.total_impulse_magnitude()));
         impulse / self.config.physics_dt
     }
 
@@ -636,7 +633,7 @@ impl Robot {
 
     /// Every body: the chassis, then the upper bodies, then the lower links.
     fn bodies(&self) -> impl Iterator<Item = &RigidBody> {
-        std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers).map(|h| self.body(h))
+        self.handles().map(|h| self.body(h))
     }
 
     /// World position of motor `i`'s lower-link foot anchor.
