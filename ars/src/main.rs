@@ -102,7 +102,7 @@ struct TrainArgs {
     config: Vec<String>,
     /// Minitaur domain randomisation, per episode from its seed:
     /// KEY=LOW:HIGH,... for friction, mass_scale, motor_strength, latency,
-    /// imu_noise, ground_contact_frequency (e.g. friction=0.6:1.2,latency=0:0.02).
+    /// imu_noise, ground_contact_frequency, self_contact_frequency (e.g. friction=0.6:1.2,latency=0:0.02).
     #[arg(long, value_name = "SPEC")]
     randomize: Option<String>,
     /// A TOML file with optional [hyper] (ARS settings) and [env] (config) tables;
@@ -130,7 +130,8 @@ struct TrainArgs {
     /// Policy output mapping: clip or tanh (default clip).
     #[arg(long, value_parser = parse_output)]
     output: Option<Output>,
-    /// Run folder: policy.json, state.json and curve.csv, rewritten after every iteration.
+    /// Run folder: policy.json (the latest), best-policy.json (the best evaluation's), state.json
+    /// and curve.csv, rewritten after every iteration.
     #[arg(long, default_value = "runs/ars")]
     out: PathBuf,
     /// Continue the run in --out from its state.json.
@@ -251,6 +252,12 @@ fn save(out: &Path, state: &TrainState) -> Result<(), String> {
         output: state.hyper.output,
     };
     policy.save(&out.join("policy.json"))?;
+    // The policy of the best evaluation so far (the first, on ties).
+    if let Some((last, earlier)) = state.curve.split_last()
+        && earlier.iter().all(|r| r.eval.ret < last.eval.ret)
+    {
+        policy.save(&out.join("best-policy.json"))?;
+    }
     write_atomic(&out.join("curve.csv"), state.curve_csv().as_bytes())?;
     let s = serde_json::to_string(state).map_err(|e| e.to_string())?;
     write_atomic(&out.join("state.json"), s.as_bytes())

@@ -86,6 +86,11 @@ pub struct Eval {
     pub fell: bool,
     /// Mean |forward_speed - target_speed| over the episode (m/s), where the env reports both.
     pub mean_abs_speed_error: Option<f64>,
+    /// The heading at the episode's end (rad from the initial one), where the
+    /// env reports `yaw`: the speed is measured along the initial heading, so
+    /// a policy that turns loses speed it cannot see.
+    #[serde(default)]
+    pub final_yaw: Option<f64>,
 }
 
 impl Eval {
@@ -98,7 +103,11 @@ impl Eval {
             }
             _ => None,
         };
-        Self { ret: r.ret, steps: r.steps, fell: r.terminated, mean_abs_speed_error }
+        let final_yaw = match (ix("yaw"), &r.infos) {
+            (Some(y), Some(rows)) => rows.last().map(|row| f64::from(row[y])),
+            _ => None,
+        };
+        Self { ret: r.ret, steps: r.steps, fell: r.terminated, mean_abs_speed_error, final_yaw }
     }
 }
 

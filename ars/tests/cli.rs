@@ -45,6 +45,17 @@ fn stop_resume_eval_and_refuse_overwrite() {
     assert_eq!(summary["ret"], last["eval"]["ret"]);
     assert!(std::fs::read_to_string(e.join("trace.csv")).unwrap().lines().count() == 201);
 
+    // best-policy.json is the best evaluation's policy (resumed runs agree).
+    assert_eq!(std::fs::read(a.join("best-policy.json")).unwrap(), std::fs::read(b.join("best-policy.json")).unwrap());
+    let e2 = tmp.join("eval-best");
+    let out = ars(&["eval", "--policy", a.join("best-policy.json").to_str().unwrap(), "--out", e2.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let best: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(e2.join("summary.json")).unwrap()).unwrap();
+    let best_ret =
+        state["curve"].as_array().unwrap().iter().map(|r| r["eval"]["ret"].as_f64().unwrap()).fold(f64::MIN, f64::max);
+    assert_eq!(best["ret"].as_f64().unwrap(), best_ret);
+
     // The same --out without --resume is refused and left alone.
     let out = ars(&[&common[..], &["--out", a.to_str().unwrap()]].concat());
     assert!(!out.status.success());

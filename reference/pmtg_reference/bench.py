@@ -22,7 +22,8 @@ from . import experiments as X
 from . import ours
 
 LEGACY = {"self_collision": False, "foot_shape": "capsule", "chain_layout": "mirrored", "rotor_inertia_quirk": False,
-          "friction_model": "simplified", "ground_contact_frequency": 60}
+          "friction_model": "simplified", "ground_contact_frequency": 60,
+          "contact_prediction_distance": 0.02}
 VARIANTS = {"matched model": {}, "matched, self-collision off": {"self_collision": False}, "pre-suite model": LEGACY}
 
 

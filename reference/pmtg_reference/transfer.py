@@ -5,6 +5,11 @@ there (the mirror on the reference), pushes on, on the same episode seeds:
 
 The success bar (issue 4): no fall and mean |v - v_T| at most 0.08 m/s for
 the slow walk (0.16 for the 0.8 m/s fast walk).
+
+A policy trained with domain randomisation carries its ranges in its config
+(`randomize_<key>`, and `<key>` at the range's centre). Those are for
+training: both sides run it on the env's nominal values (the keys dropped,
+so their defaults apply), unless `--as-trained` is given.
 """
 
 from __future__ import annotations
@@ -17,6 +22,10 @@ import tempfile
 from pathlib import Path
 
 from . import mirror, ours
+
+# pmtg_core::minitaur::env::RANDOMIZABLE.
+RANDOMIZABLE = ("friction", "mass_scale", "motor_strength", "latency", "imu_noise", "ground_contact_frequency",
+                "self_contact_frequency")
 
 REPO = Path(__file__).resolve().parents[2]
 POLICIES = [
@@ -47,6 +56,22 @@ def there(policy: Path, seed: int) -> dict:
     return mirror.run_policy(str(policy), seed, pushes=True)
 
 
+def nominal(policy: Path, out_dir: Path) -> Path:
+    """`policy` with its randomisation dropped: every randomised key back to
+    the env's default. The policy file itself when nothing is randomised."""
+    p = json.loads(policy.read_text())
+    c = p["config"]
+    randomised = [k for k in RANDOMIZABLE if float(c.get(f"randomize_{k}", 0.0)) > 0.0]
+    if not randomised:
+        return policy
+    for k in randomised:
+        c.pop(k, None)
+        c.pop(f"randomize_{k}", None)
+    out = out_dir / f"nominal-{policy.parent.name}-{policy.name}"
+    out.write_text(json.dumps(p))
+    return out
+
+
 def cell(rs, bar) -> str:
     errs = [r["speed_error"] for r in rs]
     falls = sum(r["fell"] for r in rs)
@@ -59,6 +84,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", default="1000003,1,2")
     ap.add_argument("--policies", default=None, help="name=path,... instead of the committed ones")
     ap.add_argument("--config", action="append", default=[], help="KEY=VALUE for the 'here' side (e.g. a model option)")
+    ap.add_argument("--as-trained", action="store_true",
+                    help="keep a randomised policy's training ranges (default: its nominal values)")
     ap.add_argument("--out", type=Path)
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
@@ -68,8 +95,11 @@ def main(argv=None) -> int:
         policies = [(kv.split("=", 1)[0], kv.split("=", 1)[1], 0.16 if "fast" in kv else 0.08) for kv in a.policies.split(",")]
     lines = ["| policy | here: speed error, falls | reference: speed error, falls |", "|---|---|---|"]
     out = []
+    tmp = tempfile.TemporaryDirectory()
     for name, path, bar in policies:
         p = (REPO / path) if not Path(path).is_absolute() else Path(path)
+        if not a.as_trained:
+            p = nominal(p, Path(tmp.name))
         h = [here(p, s, a.config) for s in seeds]
         t = [there(p, s) for s in seeds]
         out.append({"policy": name, "path": str(path), "bar": bar, "seeds": seeds, "here": h, "there": t})

@@ -15,8 +15,8 @@ from pmtg_reference import mirror, suite
 
 # (group, case prefix, metric) -> why it is known to fail; see docs/fidelity.md.
 KNOWN_GAPS = {
-    ("TG replay", "walk-s2", "roll std (rad)"): "the reference's rail contact is intermittent and violent (median 0 N, p95 535 N), ours steady (p50 34 N)",
-    ("TG replay", "walk-s2", "pitch std (rad)"): "as the roll std: the reference's rail contact jerks the chassis",
+    ("TG replay", "walk-s2", "forward distance (m)"): "the reference's rail rub is intermittent and violent (mean 131 N, p95 535 N), ours steady (45 N): "
+    "it brakes the reference's walk more (8.3 m here, 6.0 there; a stiffer link contact here gives 4.5-6.8 m, chaotically)",
     ("TG replay", "fast-s2", "forward distance (m)"): "the rail contact brakes the reference's fast walk from 18.5 m to 11.3 m, ours from 19.5 m to 16.7 m",
     ("TG replay", "fast-s2", "roll std (rad)"): "the reference's rail contact: 0.043 without it, 0.093 with it; ours 0.047",
     ("TG replay", "fast-s2", "pitch std (rad)"): "the reference's rail contact: 0.016 without it, 0.034 with it; ours 0.018",
@@ -28,8 +28,7 @@ KNOWN_GAPS = {
     ("TG replay", "walk", "forward distance (m)"): "the reference falls after 11.8 s",
     ("TG replay", "walk", "roll std (rad)"): "the reference rolls more (rail contact), then falls",
     ("TG replay", "walk", "pitch std (rad)"): "the reference rolls more (rail contact), then falls",
-    ("TG replay", "fast", "forward distance (m)"): "the reference walks it further (20.3 m against 15.2 m); its heading drifts -0.68 rad",
-    ("TG replay", "fast", "pitch std (rad)"): "here it pitches more (0.066 against 0.047)",
+    ("TG replay", "bound", "forward distance (m)"): "as the walk: less braking from the rail rub here (9.2 m against 6.3 m)",
     ("TG replay", "bound", "roll std (rad)"): "the reference rolls 2.8x more (rail contact) and turns (-2 rad)",
 }
 

@@ -256,7 +256,8 @@ def _parse_config(pairs: Sequence[str]) -> dict[str, Any]:
     return cfg
 
 
-RANDOMIZABLE = ("friction", "mass_scale", "motor_strength", "latency", "imu_noise", "ground_contact_frequency")
+RANDOMIZABLE = ("friction", "mass_scale", "motor_strength", "latency", "imu_noise", "ground_contact_frequency",
+                "self_contact_frequency")
 
 
 def randomize_config(spec: str) -> dict[str, float]:
@@ -431,7 +432,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if env_id == "minitaur":
             e.add_argument("--randomize", metavar="SPEC",
                            help="domain randomisation KEY=LOW:HIGH,... (friction, mass_scale, motor_strength, latency, "
-                                "imu_noise, ground_contact_frequency), drawn per episode from its seed")
+                                "imu_noise, ground_contact_frequency, self_contact_frequency), drawn per episode from its seed")
         e.add_argument("--target", help="a running pmtg-server HOST:PORT (default: start one)")
         e.add_argument("--out", default=f"runs/ppo-{env_id}", help="folder for one sub-folder per run")
         e.add_argument("--tensorboard", help="write TensorBoard logs under this folder")

@@ -88,8 +88,15 @@ const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisation of <key
 
 /// The keys that may be randomised per episode, in the order their values
 /// are drawn from the episode's random stream.
-pub const RANDOMIZABLE: [&str; 6] =
-    ["friction", "mass_scale", "motor_strength", "latency", "imu_noise", "ground_contact_frequency"];
+pub const RANDOMIZABLE: [&str; 7] = [
+    "friction",
+    "mass_scale",
+    "motor_strength",
+    "latency",
+    "imu_noise",
+    "ground_contact_frequency",
+    "self_contact_frequency",
+];
 
 /// A key that may be randomised per episode, in [`RANDOMIZABLE`] order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -106,17 +113,20 @@ pub enum RandomKey {
     ImuNoise,
     /// `ground_contact_frequency`.
     GroundContactFrequency,
+    /// `self_contact_frequency`.
+    SelfContactFrequency,
 }
 
 impl RandomKey {
     /// Every randomizable key, in draw order.
-    pub const ALL: [RandomKey; 6] = [
+    pub const ALL: [RandomKey; 7] = [
         RandomKey::Friction,
         RandomKey::MassScale,
         RandomKey::MotorStrength,
         RandomKey::Latency,
         RandomKey::ImuNoise,
         RandomKey::GroundContactFrequency,
+        RandomKey::SelfContactFrequency,
     ];
 
     /// The config key's name.
@@ -303,6 +313,13 @@ impl MinitaurKind {
                         10000.0,
                     ),
                     K::number(
+                        "contact_prediction_distance",
+                        "rapier's contact prediction distance (m): colliders closer than this (or closing it within a step) are solved as speculative contacts; rapier's 0.02 let lower links push on the chassis across 12-19 mm gaps",
+                        0.002,
+                        0.0001,
+                        0.1,
+                    ),
+                    K::number(
                         "ground_contact_damping_ratio",
                         "damping ratio of the soft foot-ground contact",
                         10.0,
@@ -373,6 +390,7 @@ impl MinitaurKind {
                     K::number("randomize_latency", RANDOMIZE_DOC, 0.0, 0.0, 0.1),
                     K::number("randomize_imu_noise", RANDOMIZE_DOC, 0.0, 0.0, 1.0),
                     K::number("randomize_ground_contact_frequency", RANDOMIZE_DOC, 0.0, 0.0, 999.0),
+                    K::number("randomize_self_contact_frequency", RANDOMIZE_DOC, 0.0, 0.0, 9999.0),
                     K::integer(
                         "debug_blowup_at_step",
                         "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",
@@ -528,6 +546,7 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             ground_contact_damping_ratio: c.number("ground_contact_damping_ratio"),
             coulomb_friction: c.choice("friction_model") == "coulomb",
             self_contact_frequency: c.number("self_contact_frequency"),
+            contact_prediction_distance: c.number("contact_prediction_distance"),
         },
         ..RobotConfig::default()
     })
@@ -825,6 +844,7 @@ impl Minitaur {
                 RandomKey::Latency => self.ep.latency = v,
                 RandomKey::ImuNoise => self.ep.imu_noise = v,
                 RandomKey::GroundContactFrequency => robot.model.ground_contact_frequency = v,
+                RandomKey::SelfContactFrequency => robot.model.self_contact_frequency = v,
             }
         }
         robot

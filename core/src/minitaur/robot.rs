@@ -147,6 +147,14 @@ pub struct ModelOptions {
     /// per contact point) instead of its simplified per-manifold friction
     /// with a twist constraint.
     pub coulomb_friction: bool,
+    /// rapier's contact prediction distance (m): how far apart two colliders
+    /// may be and still enter the solver as a speculative contact. rapier's
+    /// default, 0.02 m, let the matched model's lower links push on the
+    /// chassis side boxes across 12-19 mm gaps (positive normal impulses on
+    /// points that far apart, `docs/fidelity.md`); 2 mm keeps speculative
+    /// contacts for anything that can close the gap in one step (rapier adds
+    /// the approach velocity times dt) and removes those forces.
+    pub contact_prediction_distance: f64,
 }
 
 impl ModelOptions {
@@ -161,6 +169,7 @@ impl ModelOptions {
         ground_contact_damping_ratio: 10.0,
         coulomb_friction: false,
         self_contact_frequency: 30.0,
+        contact_prediction_distance: 0.02,
     };
 }
 
@@ -176,6 +185,7 @@ impl Default for ModelOptions {
             ground_contact_damping_ratio: 10.0,
             coulomb_friction: true,
             self_contact_frequency: 30.0,
+            contact_prediction_distance: 0.002,
         }
     }
 }
@@ -288,6 +298,7 @@ impl Robot {
         world.integration_parameters.static_contact_softness =
             SpringCoefficients::new(model.ground_contact_frequency as f32, model.ground_contact_damping_ratio as f32);
         world.integration_parameters.contact_softness.natural_frequency = model.self_contact_frequency as f32;
+        world.integration_parameters.normalized_prediction_distance = model.contact_prediction_distance as f32;
         if model.coulomb_friction {
             world.integration_parameters.friction_model = FrictionModel::Coulomb;
         }
@@ -494,26 +505,52 @@ impl Robot {
     }
 
     /// The link-link contact pairs with a non-zero impulse in the last physics
-    /// step, as (body name, body name, force in N, the first contact point in
-    /// the chassis frame), for diagnostics.
-    pub fn self_contacts(&self) -> Vec<(String, String, f64, [f64; 3])> {
+    /// step, as (body name, body name, force in N, the first pushing contact
+    /// point in the chassis frame, the smallest gap in m among the pair's pushing
+    /// points: negative is penetration, positive a speculative contact), for
+    /// diagnostics.
+    pub fn self_contacts(&self) -> Vec<(String, String, f64, [f64; 3], f64)> {
         let names = body_names();
         let mut out = Vec::new();
         for (a, b, c1, pair) in self.robot_contact_pairs() {
             let f = f64::from(pair.total_impulse_magnitude()) / self.config.physics_dt;
             if f > 0.0 {
-                // Where: the first contact point, in the chassis frame.
+                // Where: the first pushing point, in the chassis frame.
                 let at = pair
-                    .manifolds()
+                    .solver_manifolds()
                     .iter()
-                    .flat_map(|m| m.points.first().map(|p| c1.position().transform_point(p.local_p1)))
+                    .flat_map(|m| {
+                        m.points
+                            .iter()
+                            .find(|p| p.data.impulse > 0.0)
+                            .map(|p| c1.position().transform_point(p.local_p1))
+                    })
                     .next()
                     .map(|w| self.body(self.chassis).position().inverse_transform_point(w));
                 let at = at.map_or([f64::NAN; 3], |p| [p.x, p.y, p.z].map(f64::from));
-                out.push((names[a].clone(), names[b].clone(), f, at));
+                let gap = pair
+                    .solver_manifolds()
+                    .iter()
+                    .flat_map(|m| m.points.iter())
+                    .filter(|p| p.data.impulse > 0.0)
+                    .map(|p| f64::from(p.dist))
+                    .fold(f64::INFINITY, f64::min);
+                out.push((names[a].clone(), names[b].clone(), f, at, gap));
             }
         }
         out
+    }
+
+    /// Each lower link's knee (the lower body's origin) in the chassis frame,
+    /// in motor order, for diagnostics: the geometry puts the inboard knees
+    /// at |x| >= HIP_X - UPPER_LINK whatever the motor angles, so anything
+    /// closer is joint drift.
+    pub fn knee_positions(&self) -> [[f64; 3]; 8] {
+        let chassis = *self.body(self.chassis).position();
+        self.lowers.map(|h| {
+            let p = chassis.inverse_transform_point(self.body(h).translation());
+            [p.x, p.y, p.z].map(f64::from)
+        })
     }
 
     /// Total normal force (N) of the contacts between robot links in the last
