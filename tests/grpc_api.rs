@@ -350,13 +350,13 @@ async fn shutdown_ends_idle_streams() {
 /// as the in-process session.
 #[tokio::test]
 async fn blocking_pool_batches_match_in_process() {
-    use pmtg_core::{Catalog, Session};
+    use pmtg_core::Session;
     let n = 64; // 64 x the 1 us hint > the 20 us inline budget
     let s = server().await;
     let c = s.client().await;
     let o = Overrides::new();
     let mut remote = c.create("figure-eight", &o, n, &SeedSpec::Base(3), AutoresetMode::SameStep).await.unwrap();
-    let catalog = Catalog::standard();
+    let catalog = pmtg_envs::catalog();
     let seeds = (3..3 + n as u64).collect();
     let mut local =
         Session::new("l", catalog.get("figure-eight").unwrap().as_ref(), &o, seeds, AutoresetMode::SameStep).unwrap();
@@ -422,7 +422,7 @@ mod panicking {
 #[tokio::test]
 async fn a_panicking_step_is_internal_and_harms_no_one_else() {
     use std::sync::Arc;
-    let mut kinds: Vec<Arc<dyn pmtg_core::EnvKind>> = pmtg_core::Catalog::standard().kinds().to_vec();
+    let mut kinds: Vec<Arc<dyn pmtg_core::EnvKind>> = pmtg_envs::catalog().kinds().to_vec();
     kinds.push(Arc::new(panicking::BoomKind(pmtg_core::ConfigSchema { env: "boom", keys: vec![] })));
     let config = pmtg_server::ServerConfig { catalog: pmtg_core::Catalog::new(kinds), ..Default::default() };
     let s = TestServer::start_with(config).await;

@@ -1,13 +1,12 @@
 //! The environment contract through the real server and client, for every
 //! environment and controller, and remote == in-process, bit for bit.
 
-use pmtg_core::Catalog;
 use pmtg_core::contract::{self, ContractOptions, LocalTarget};
 use pmtg_tests::GrpcTarget;
 
 #[test]
 fn every_env_passes_the_contract_over_grpc_and_matches_in_process() {
-    let catalog = Catalog::standard();
+    let catalog = pmtg_envs::catalog();
     let mut remote = GrpcTarget::start();
     let mut local = LocalTarget { catalog: catalog.clone() };
     for (id, o) in contract::standard_cases(&catalog) {

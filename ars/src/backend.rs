@@ -59,7 +59,7 @@ pub struct InProcess {
 impl InProcess {
     /// For `env_id` under `overrides` from the standard catalog.
     pub fn new(env_id: &str, overrides: &Overrides) -> Result<Self, String> {
-        let catalog = pmtg_core::Catalog::standard();
+        let catalog = pmtg_envs::catalog();
         let kind = catalog.get(env_id).map_err(|e| e.to_string())?.clone();
         let (config, spec) = pmtg_core::env::describe(kind.as_ref(), overrides).map_err(|e| e.to_string())?;
         Ok(Self { kind, config, spec })

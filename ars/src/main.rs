@@ -290,7 +290,7 @@ fn train(a: TrainArgs) -> Result<(), String> {
         let mut overrides: Overrides = file.env.unwrap_or_default();
         parse_overrides(&a.config, &mut overrides)?;
         if let Some(spec) = &a.randomize {
-            overrides.extend(pmtg_core::minitaur::env::randomize_overrides(spec)?);
+            overrides.extend(pmtg_envs::minitaur::env::randomize_overrides(spec)?);
         }
         let b = backend(&a.target, &a.env, &overrides)?;
         (TrainState::new(hyper, &a.env, b.as_ref()), b)
@@ -458,7 +458,7 @@ fn optimize_tg(a: OptimizeTgArgs) -> Result<(), String> {
         dims: DIMS.iter().copied().filter(|d| !a.fix.iter().any(|k| k == d.key)).collect(),
         target_speed: a.target_speed,
     };
-    let catalog = pmtg_core::Catalog::standard();
+    let catalog = pmtg_envs::catalog();
     let kind = catalog.get("minitaur").map_err(|e| e.to_string())?.clone();
     let resolved = search.validate(kind.as_ref())?;
     std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;

@@ -291,7 +291,7 @@ mod tests {
         let f: F = toml::from_str(&text).unwrap();
         assert_eq!(f.env.len(), 8, "gait and the seven searched keys, not the episode length");
         assert!(text.contains("# scored with: episode_seconds = 2.0"));
-        let kind = pmtg_core::minitaur::env::MinitaurKind::new();
+        let kind = pmtg_envs::minitaur::env::MinitaurKind::new();
         let c = kind.schema().resolve(&f.env).unwrap();
         assert_eq!(c.number("tg_nominal_frequency"), 2.0);
         assert_eq!(c.choice("gait"), "walk");

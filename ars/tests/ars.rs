@@ -144,7 +144,7 @@ fn the_minitaur_tg_defaults_are_the_committed_optimize_tg_result() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../reference/tgs/walk-session2.toml");
     let f: File = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     use pmtg_core::EnvKind as _;
-    let kind = pmtg_core::minitaur::env::MinitaurKind::new();
+    let kind = pmtg_envs::minitaur::env::MinitaurKind::new();
     let defaults = kind.schema().resolve(&pmtg_core::Overrides::new()).unwrap();
     assert_eq!(f.env.len(), 7);
     for (k, v) in &f.env {

@@ -333,18 +333,6 @@ pub fn standard_cases(catalog: &Catalog) -> Vec<(String, Overrides)> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn every_env_passes_the_contract_in_process() {
-        let catalog = Catalog::standard();
-        let cases = standard_cases(&catalog);
-        assert!(cases.len() >= 3);
-        let mut t = LocalTarget { catalog };
-        for (id, o) in cases {
-            let r = check(&mut t, &id, &o, &ContractOptions::default()).unwrap_or_else(|e| panic!("{id} {o:?}: {e}"));
-            assert!(r.episode_steps > 0);
-        }
-    }
-
     /// The contract must be able to fail: an env that ignores its seed is caught.
     #[test]
     fn the_contract_catches_a_broken_env() {

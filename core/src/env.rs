@@ -70,14 +70,6 @@ impl Catalog {
         Self { kinds }
     }
 
-    /// Every environment pmtg ships.
-    pub fn standard() -> Self {
-        Self::new(vec![
-            Arc::new(crate::envs::figure_eight::FigureEightKind::new()),
-            Arc::new(crate::minitaur::env::MinitaurKind::new()),
-        ])
-    }
-
     /// All kinds, sorted by id.
     pub fn kinds(&self) -> &[Arc<dyn EnvKind>] {
         &self.kinds

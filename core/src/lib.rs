@@ -2,18 +2,18 @@
 //!
 //! * [`tg`]: the [`tg::TrajectoryGenerator`] trait and the trajectory generators.
 //! * [`pmtg`]: the PMTG layer (`u = u_tg + u_fb`, TG phase in the observation).
-//! * [`env`]: the [`env::Env`] trait and the [`env::Catalog`] of hosted environments.
+//! * [`env`]: the [`env::Env`] trait and the [`env::Catalog`] of hosted
+//!   environments (the environments themselves are the `pmtg-envs` crate).
 //! * [`session`]: batched sessions with seeding and Gymnasium-style autoreset.
 //! * [`contract`]: the generic contract every environment must pass.
 //!
-//! Nothing here knows about gRPC; the server decodes, calls and encodes.
+//! Nothing here knows about gRPC (the server decodes, calls and encodes) or
+//! about a physics engine (rapier3d lives in `pmtg-envs`).
 
 pub mod config;
 pub mod contract;
 pub mod env;
-pub mod envs;
 pub mod error;
-pub mod minitaur;
 pub mod pmtg;
 pub mod rng;
 pub mod session;

@@ -16,11 +16,11 @@ use std::f64::consts::FRAC_PI_2;
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
-use pmtg_core::minitaur::env::{Minitaur, MinitaurKind, robot_config};
-use pmtg_core::minitaur::leg;
-use pmtg_core::minitaur::robot::Robot;
 use pmtg_core::rng::Rng;
 use pmtg_core::{Config, Env, EnvKind, Overrides, Value};
+use pmtg_envs::minitaur::env::{Minitaur, MinitaurKind, robot_config};
+use pmtg_envs::minitaur::leg;
+use pmtg_envs::minitaur::robot::Robot;
 use serde_json::{Value as Json, json};
 
 #[derive(Parser, Debug)]

@@ -19,7 +19,7 @@ HALF_PI = math.pi / 2
 
 
 def leg_motor_angles(leg: int, swing: float, extension: float) -> tuple[float, float]:
-    """This project's leg model (core/src/minitaur/leg.rs): (swing,
+    """This project's leg model (envs/src/minitaur/leg.rs): (swing,
     extension) of leg `leg` to its two motor angles, L then R."""
     s = min(max(swing, -(HALF_PI - 0.1)), HALF_PI - 0.1)
     e = min(max(extension, -(HALF_PI - 0.05)), HALF_PI - 0.05)

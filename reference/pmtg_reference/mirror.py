@@ -2,8 +2,8 @@
 simulator (PyBullet's MinitaurGymEnv) instead of rapier.
 
 Everything but the physics is this project's, line for line
-(`core/src/minitaur/env.rs`, `core/src/tg.rs`, `core/src/pmtg.rs`,
-`core/src/rng.rs`, `core/src/minitaur/leg.rs`): the observation (roll,
+(`envs/src/minitaur/env.rs`, `core/src/tg.rs`, `core/src/pmtg.rs`,
+`core/src/rng.rs`, `envs/src/minitaur/leg.rs`): the observation (roll,
 pitch, their body-frame rates, the target speed, sin and cos of the TG
 phase), the action (8 leg-pose residuals and 3 TG parameter deltas, or 8 leg
 poses for the reactive controller), the TG, the speed profile, the reward,
@@ -40,7 +40,7 @@ GAITS = {
     "pace": (0.0, 0.0, 0.5, 0.5),
     "pronk": (0.0, 0.0, 0.0, 0.0),
 }
-# The env's defaults for the keys the mirror reads (core/src/minitaur/env.rs);
+# The env's defaults for the keys the mirror reads (envs/src/minitaur/env.rs);
 # a policy file's config overrides them.
 DEFAULTS = {
     "controller": "pmtg", "gait": "walk", "v_max": 0.4, "sigma_ratio": 1.0, "episode_seconds": 25.0,

@@ -6,7 +6,7 @@
 //! non-finite number in an accepted answer is a bug (the function panics).
 //! Used by the cargo-fuzz target in `fuzz/` and by a seeded smoke test here.
 
-use pmtg_core::{AutoresetMode, Catalog, EnvError, SeedSpec, Session};
+use pmtg_core::{AutoresetMode, EnvError, SeedSpec, Session};
 use prost::Message;
 use tonic::Code;
 
@@ -30,7 +30,7 @@ fn finite(v: &[f32]) {
 
 /// A two-copy figure-eight session, reset, for step and reset inputs.
 fn session() -> Session {
-    let catalog = Catalog::standard();
+    let catalog = pmtg_envs::catalog();
     let kind = catalog.get("figure-eight").expect("hosted");
     let mut s = Session::new("fuzz", kind.as_ref(), &Default::default(), vec![1, 2], AutoresetMode::NextStep)
         .expect("default session");
@@ -55,7 +55,7 @@ pub fn one_input(data: &[u8]) {
             if let Err(e) = autoreset_from_proto(req.autoreset_mode) {
                 return refused(e);
             }
-            let catalog = Catalog::standard();
+            let catalog = pmtg_envs::catalog();
             let kind = match catalog.get(&req.env_id) {
                 Ok(k) => k.clone(),
                 Err(e) => return refused(e),
@@ -81,7 +81,7 @@ pub fn one_input(data: &[u8]) {
                 Ok(o) => o,
                 Err(e) => return refused(e),
             };
-            let catalog = Catalog::standard();
+            let catalog = pmtg_envs::catalog();
             match catalog.get(&req.env_id) {
                 Ok(kind) => {
                     if let Err(e) = pmtg_core::env::describe(kind.as_ref(), &overrides) {

@@ -52,7 +52,7 @@ pub struct ServerConfig {
 
 impl Default for ServerConfig {
     fn default() -> Self {
-        Self { limits: Limits::default(), catalog: Catalog::standard(), auth_token: None, tls: None }
+        Self { limits: Limits::default(), catalog: pmtg_envs::catalog(), auth_token: None, tls: None }
     }
 }
 

@@ -11,7 +11,7 @@
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use pmtg_core::{AutoresetMode, Catalog, Overrides, SeedSpec, Session, rng::Rng};
+use pmtg_core::{AutoresetMode, Overrides, SeedSpec, Session, rng::Rng};
 use pmtg_server::client::{Client, create_request, step_output};
 use pmtg_server::proto::{self, session_request::Request as Rq, session_response::Response as Rs};
 use pmtg_server::{ServerConfig, encode_f32};
@@ -65,7 +65,7 @@ fn report(name: &str, envs: usize, s: &Stats) {
 }
 
 fn in_process(env: &str, steps: usize, envs: usize) -> Stats {
-    let catalog = Catalog::standard();
+    let catalog = pmtg_envs::catalog();
     let kind = catalog.get(env).expect("known env");
     let seeds = (0..envs as u64).collect();
     let mut s =

@@ -17,7 +17,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use pmtg_core::{AutoresetMode, Catalog, Overrides, SeedSpec, Session, Value, rng::Rng};
+use pmtg_core::{AutoresetMode, Overrides, SeedSpec, Session, Value, rng::Rng};
 use pmtg_server::client::{Client, StreamSession, create_request, step_output};
 use pmtg_server::proto::{self, session_request::Request as Rq, session_response::Response as Rs};
 use pmtg_server::{ServerConfig, encode_f32};
@@ -108,7 +108,7 @@ fn seed_of(i: usize) -> u64 {
 
 /// The trajectory hash of client `i` stepped alone, in this process.
 fn expected(env: Env, i: usize, steps: usize) -> u64 {
-    let catalog = Catalog::standard();
+    let catalog = pmtg_envs::catalog();
     let kind = catalog.get(env.id()).expect("known env");
     let mut s = Session::new("alone", kind.as_ref(), &env.overrides(), vec![seed_of(i)], AutoresetMode::NextStep)
         .expect("session");

@@ -22,13 +22,13 @@
 
 use std::f64::consts::TAU;
 
-use crate::config::{Config, ConfigKey, ConfigSchema};
-use crate::env::{Env, EnvKind, Transition};
-use crate::error::EnvError;
-use crate::pmtg::PmtgLayer;
-use crate::rng::Rng;
-use crate::spec::{EnvSpec, TensorSpec};
-use crate::tg::{FigureEightTg, TrajectoryGenerator};
+use pmtg_core::config::{Config, ConfigKey, ConfigSchema};
+use pmtg_core::env::{Env, EnvKind, Transition};
+use pmtg_core::error::EnvError;
+use pmtg_core::pmtg::PmtgLayer;
+use pmtg_core::rng::Rng;
+use pmtg_core::spec::{EnvSpec, TensorSpec};
+use pmtg_core::tg::{FigureEightTg, TrajectoryGenerator};
 
 /// Env id.
 pub const ID: &str = "figure-eight";
@@ -235,7 +235,7 @@ impl Env for FigureEight {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{Overrides, Value};
+    use pmtg_core::config::{Overrides, Value};
 
     fn make(controller: &str) -> FigureEight {
         let o = Overrides::from([("controller".to_owned(), Value::Text(controller.to_owned()))]);

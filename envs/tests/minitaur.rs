@@ -5,10 +5,10 @@ use std::f64::consts::FRAC_PI_2;
 
 use pmtg_core::config::{Overrides, Value};
 use pmtg_core::env::{Env, EnvKind};
-use pmtg_core::minitaur::env::MinitaurKind;
-use pmtg_core::minitaur::motor::Motor;
-use pmtg_core::minitaur::robot::{self, Robot, RobotConfig};
 use pmtg_core::rng::Rng;
+use pmtg_envs::minitaur::env::MinitaurKind;
+use pmtg_envs::minitaur::motor::Motor;
+use pmtg_envs::minitaur::robot::{self, Robot, RobotConfig};
 
 /// The reference (MinitaurGymEnv with the accurate motor model) rests at
 /// 0.1575 m with every motor at pi/2 (measured by `reference/`).
@@ -253,7 +253,7 @@ fn a_blow_up_ends_the_episode_with_physics_error_and_finite_values() {
 /// Link-link forces across a gap (m) wider than `gap` over `seconds` of the
 /// TG-only walk, as (count, largest gap).
 fn forces_across_gaps(prediction: f64, seconds: f64, gap: f64) -> (usize, f64) {
-    use pmtg_core::minitaur::env::Minitaur;
+    use pmtg_envs::minitaur::env::Minitaur;
     let kind = MinitaurKind::new();
     let o: Overrides = [no_pushes(), ("contact_prediction_distance", Value::Number(prediction))]
         .into_iter()

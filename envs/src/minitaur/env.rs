@@ -30,13 +30,13 @@
 use std::collections::VecDeque;
 use std::f64::consts::TAU;
 
-use crate::config::{Config, ConfigKey, ConfigSchema, Overrides, Value};
-use crate::env::{Env, EnvKind, Transition};
-use crate::error::EnvError;
-use crate::pmtg::PmtgLayer;
-use crate::rng::Rng;
-use crate::spec::{EnvSpec, TensorSpec};
-use crate::tg::{self, LegTg, LegTgConstants, LegTgParams, TrajectoryGenerator};
+use pmtg_core::config::{Config, ConfigKey, ConfigSchema, Overrides, Value};
+use pmtg_core::env::{Env, EnvKind, Transition};
+use pmtg_core::error::EnvError;
+use pmtg_core::pmtg::PmtgLayer;
+use pmtg_core::rng::Rng;
+use pmtg_core::spec::{EnvSpec, TensorSpec};
+use pmtg_core::tg::{self, LegTg, LegTgConstants, LegTgParams, TrajectoryGenerator};
 
 use super::leg;
 use super::motor::Motor;
@@ -163,7 +163,7 @@ pub fn randomization(schema: &ConfigSchema, c: &Config) -> Result<Vec<Randomized
             .iter()
             .find(|k| k.name == key)
             .and_then(|k| match k.kind {
-                crate::config::KeyKind::Number { min, max, .. } => Some((min, max)),
+                pmtg_core::config::KeyKind::Number { min, max, .. } => Some((min, max)),
                 _ => None,
             })
             .expect("randomizable keys are number keys");
@@ -937,7 +937,7 @@ impl Env for Minitaur {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{Overrides, Value};
+    use pmtg_core::config::{Overrides, Value};
 
     fn make(pairs: &[(&str, Value)]) -> Minitaur {
         let o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), v.clone())).collect();
@@ -1000,7 +1000,7 @@ mod tests {
 #[cfg(test)]
 mod randomization_tests {
     use super::*;
-    use crate::config::{Overrides, Value};
+    use pmtg_core::config::{Overrides, Value};
 
     fn make(pairs: &[(&str, f64)]) -> Result<Minitaur, EnvError> {
         let mut o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), Value::Number(*v))).collect();

@@ -1,3 +1,0 @@
-//! The environments pmtg hosts.
-
-pub mod figure_eight;
