@@ -14,6 +14,9 @@ cargo fmt --all -- --check
 step "clippy (-D warnings)"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
+step "crate layering (docs/architecture.md)"
+bash scripts/check-layers.sh
+
 step "cargo test"
 cargo test --workspace --locked
 

@@ -5,11 +5,11 @@
 use std::time::Duration;
 
 use pmtg_core::{AutoresetMode, Overrides, SeedSpec, Value};
+use pmtg_proto::client::create_request;
+use pmtg_proto::proto;
+use pmtg_proto::proto::session_request::Request as Rq;
+use pmtg_proto::proto::session_response::Response as Rs;
 use pmtg_server::Limits;
-use pmtg_server::client::create_request;
-use pmtg_server::proto;
-use pmtg_server::proto::session_request::Request as Rq;
-use pmtg_server::proto::session_response::Response as Rs;
 use pmtg_tests::TestServer;
 use tonic::Code;
 
@@ -34,7 +34,7 @@ async fn discovery_lists_envs_with_keys_and_specs() {
     let s = server().await;
     let mut raw = s.client().await.raw();
     let info = raw.get_server_info(proto::GetServerInfoRequest {}).await.unwrap().into_inner();
-    assert_eq!(info.protocol_version, pmtg_server::PROTOCOL_VERSION);
+    assert_eq!(info.protocol_version, pmtg_proto::PROTOCOL_VERSION);
     let envs = raw.list_envs(proto::ListEnvsRequest {}).await.unwrap().into_inner().envs;
     let fe = envs.iter().find(|e| e.id == "figure-eight").expect("figure-eight listed");
     let controller = fe.config_keys.iter().find(|k| k.name == "controller").unwrap();
@@ -229,17 +229,17 @@ async fn stream_sessions_answer_in_order_report_errors_and_close_with_the_stream
     st.call(Rq::Reset(proto::ResetRequest { session_id: id.clone(), ..Default::default() })).await.unwrap();
     for (a, w) in actions.iter().zip(&want) {
         let Rs::Step(r) = st
-            .call(Rq::Step(proto::StepRequest { session_id: id.clone(), actions: pmtg_server::encode_f32(a) }))
+            .call(Rq::Step(proto::StepRequest { session_id: id.clone(), actions: pmtg_proto::encode_f32(a) }))
             .await
             .unwrap()
         else {
             panic!("expected a step response")
         };
-        assert_eq!(pmtg_server::decode_f32(&r.observations).unwrap(), *w);
+        assert_eq!(pmtg_proto::decode_f32(&r.observations).unwrap(), *w);
     }
     // The session lives while the stream does and is closed with it.
     let mut raw = c.raw();
-    let probe = proto::StepRequest { session_id: id.clone(), actions: pmtg_server::encode_f32(&actions[0]) };
+    let probe = proto::StepRequest { session_id: id.clone(), actions: pmtg_proto::encode_f32(&actions[0]) };
     raw.step(probe.clone()).await.unwrap();
     drop(st);
     let mut closed = false;

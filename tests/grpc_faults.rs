@@ -3,9 +3,10 @@
 use std::time::Duration;
 
 use pmtg_core::{AutoresetMode, Overrides, SeedSpec, Value};
-use pmtg_server::client::{Client, create_request};
-use pmtg_server::proto::{self, session_request::Request as Rq, session_response::Response as Rs};
-use pmtg_server::{Limits, decode_f32};
+use pmtg_proto::client::{Client, create_request};
+use pmtg_proto::decode_f32;
+use pmtg_proto::proto::{self, session_request::Request as Rq, session_response::Response as Rs};
+use pmtg_server::Limits;
 use pmtg_tests::TestServer;
 
 fn minitaur(pairs: &[(&str, Value)]) -> Overrides {
@@ -104,7 +105,7 @@ async fn sessions_of_vanished_clients_are_freed_and_memory_does_not_grow() {
                 let Rs::Create(created) = st.call(Rq::Create(req)).await.unwrap() else { panic!("create") };
                 let id = created.session_id;
                 st.call(Rq::Reset(proto::ResetRequest { session_id: id.clone(), ..Default::default() })).await.unwrap();
-                let a = pmtg_server::encode_f32(&[0.0; 44]);
+                let a = pmtg_proto::encode_f32(&[0.0; 44]);
                 st.call(Rq::Step(proto::StepRequest { session_id: id, actions: a })).await.unwrap();
                 streams.push(st);
             }
@@ -156,7 +157,7 @@ async fn a_cancelled_stream_mid_call_frees_its_session() {
     let id = created.session_id;
     st.call(Rq::Reset(proto::ResetRequest { session_id: id.clone(), ..Default::default() })).await.unwrap();
     // Cancel while a batched physics step is in flight.
-    let step = Rq::Step(proto::StepRequest { session_id: id.clone(), actions: pmtg_server::encode_f32(&[0.0; 88]) });
+    let step = Rq::Step(proto::StepRequest { session_id: id.clone(), actions: pmtg_proto::encode_f32(&[0.0; 88]) });
     let _ = tokio::time::timeout(Duration::from_micros(200), st.call(step)).await;
     drop(st);
     let mut n = u32::MAX;
@@ -174,7 +175,7 @@ async fn a_cancelled_stream_mid_call_frees_its_session() {
     let mut fresh = c.create("minitaur", &minitaur(&[]), 1, &SeedSpec::Base(0), AutoresetMode::NextStep).await.unwrap();
     fresh.reset(&SeedSpec::Continue, None).await.unwrap();
     let out = fresh.step(&[0.0; 11]).await.unwrap();
-    assert!(decode_f32(&pmtg_server::encode_f32(&out.observations)).is_some());
+    assert!(decode_f32(&pmtg_proto::encode_f32(&out.observations)).is_some());
     s.stop().await;
 }
 

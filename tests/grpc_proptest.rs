@@ -7,9 +7,10 @@
 use std::collections::HashMap;
 
 use pmtg_core::{AutoresetMode, Overrides, SeedSpec};
-use pmtg_server::client::{Client, RemoteSession};
-use pmtg_server::proto::{self, config_value::Kind};
-use pmtg_server::{Limits, encode_f32};
+use pmtg_proto::client::{Client, RemoteSession};
+use pmtg_proto::encode_f32;
+use pmtg_proto::proto::{self, config_value::Kind};
+use pmtg_server::Limits;
 use pmtg_tests::TestServer;
 use proptest::prelude::*;
 use tonic::Code;

@@ -1,9 +1,10 @@
 //! Authentication, TLS and message-size limits through the real client.
 
 use pmtg_core::{AutoresetMode, Overrides, SeedSpec};
-use pmtg_server::client::{Client, ClientOptions};
+use pmtg_proto::client::{Client, ClientOptions};
+use pmtg_proto::proto;
 use pmtg_server::security::TlsIdentity;
-use pmtg_server::{Limits, ServerConfig, proto};
+use pmtg_server::{Limits, ServerConfig};
 use pmtg_tests::TestServer;
 use tonic::Code;
 
@@ -59,7 +60,7 @@ async fn a_token_server_refuses_missing_and_wrong_tokens_but_not_health() {
     sess.reset(&SeedSpec::Base(1), None).await.unwrap();
     sess.step(&[0.0; 8]).await.unwrap();
     let mut stream = c.stream().await.unwrap();
-    let create = proto::session_request::Request::Create(pmtg_server::client::create_request(
+    let create = proto::session_request::Request::Create(pmtg_proto::client::create_request(
         "figure-eight",
         &Overrides::new(),
         1,

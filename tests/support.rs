@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use pmtg_core::contract::Target;
 use pmtg_core::{AutoresetMode, EnvSpec, Overrides, ResetOutput, SeedSpec, StepOutput};
-use pmtg_server::client::{Client, RemoteSession};
+use pmtg_proto::client::{Client, RemoteSession};
 use pmtg_server::{Limits, ServerConfig};
 use tokio::sync::oneshot;
 

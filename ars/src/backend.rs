@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use pmtg_core::rng::Rng;
 use pmtg_core::{AutoresetMode, Config, EnvKind, EnvSpec, Overrides, SeedSpec};
-use pmtg_server::client::{Client, RemoteSession};
+use pmtg_proto::client::{Client, RemoteSession};
 use rayon::prelude::*;
 
 use crate::normalizer::RunningStats;

@@ -10,10 +10,10 @@ use pmtg_core::{AutoresetMode, EnvError, SeedSpec, Session};
 use prost::Message;
 use tonic::Code;
 
-use crate::conversions::{autoreset_from_proto, overrides_from_proto};
 use crate::error::ServerError;
-use crate::proto;
 use crate::service::seed_spec;
+use pmtg_proto::codec::{autoreset_from_proto, overrides_from_proto};
+use pmtg_proto::proto;
 
 fn refused(e: EnvError) {
     let s = tonic::Status::from(ServerError::from(e));
@@ -94,7 +94,7 @@ pub fn one_input(data: &[u8]) {
         2 => {
             let Ok(req) = proto::StepRequest::decode(body) else { return };
             let mut s = session();
-            let Some(actions) = crate::decode_f32(&req.actions) else {
+            let Some(actions) = pmtg_proto::decode_f32(&req.actions) else {
                 return refused(s.action_shape_error(req.actions.len()));
             };
             match s.step(&actions) {
@@ -142,7 +142,7 @@ mod tests {
             );
             valid.push([vec![0u8], req.encode_to_vec()].concat());
         }
-        let step = proto::StepRequest { session_id: "x".into(), actions: crate::encode_f32(&[0.5; 8]) };
+        let step = proto::StepRequest { session_id: "x".into(), actions: pmtg_proto::encode_f32(&[0.5; 8]) };
         valid.push([vec![2u8], step.encode_to_vec()].concat());
         let reset =
             proto::ResetRequest { session_id: "x".into(), seed: Some(3), seeds: vec![], reset_mask: vec![1, 0] };

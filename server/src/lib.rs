@@ -2,10 +2,9 @@
 //!
 //! The service is thin: it decodes a request, calls the tonic-free domain
 //! ([`pmtg_core`]) off the async runtime, and encodes the answer. Start it
-//! with [`run`]; [`client`] is a typed Rust client.
+//! with [`run`]. The API's messages, codecs and typed client are the
+//! `pmtg-proto` crate, which clients link instead of this one.
 
-pub mod client;
-mod conversions;
 mod error;
 pub mod fuzzing;
 mod registry;
@@ -17,24 +16,14 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use pmtg_core::Catalog;
+use pmtg_proto::proto;
 use tokio::net::TcpListener;
 use tokio_stream::StreamExt;
 use tokio_stream::wrappers::TcpListenerStream;
 
-pub use conversions::{decode_f32, encode_f32};
 pub use error::ServerError;
-
-/// Protocol version spoken by this build ("MAJOR.MINOR").
-pub const PROTOCOL_VERSION: &str = "1.0";
+pub use pmtg_proto::PROTOCOL_VERSION;
 pub use registry::{INLINE_STEP_BUDGET, Limits, Registry};
-
-/// The generated `pmtg.v1` messages, server and client.
-#[allow(missing_docs, missing_debug_implementations, clippy::all)]
-pub mod proto {
-    tonic::include_proto!("pmtg.v1");
-    /// The encoded file descriptor set of `proto/pmtg/v1` (for reflection).
-    pub const FILE_DESCRIPTOR_SET: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/pmtg_v1_descriptor.bin"));
-}
 
 /// Server settings.
 #[derive(Debug, Clone)]

@@ -6,11 +6,9 @@
 //! comes from the command line (it would show in `ps`): the binary reads it
 //! from a file or an environment variable.
 
-use tonic::metadata::MetadataValue;
 use tonic::{Request, Status};
 
-/// The metadata key the token travels in (`authorization: Bearer <token>`).
-pub const AUTH_HEADER: &str = "authorization";
+pub use pmtg_proto::client::AUTH_HEADER;
 
 /// Checks `authorization: Bearer <token>` against the configured token.
 #[derive(Clone)]
@@ -54,40 +52,6 @@ impl BearerAuth {
         } else {
             Err(Status::unauthenticated("invalid bearer token in the 'authorization' metadata"))
         }
-    }
-}
-
-/// A client-side interceptor that adds `authorization: Bearer <token>`.
-#[derive(Clone, Default)]
-pub struct AddToken {
-    value: Option<MetadataValue<tonic::metadata::Ascii>>,
-}
-
-impl std::fmt::Debug for AddToken {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("AddToken").field("set", &self.value.is_some()).finish()
-    }
-}
-
-impl AddToken {
-    /// `None` adds nothing. Errors when the token is not visible ASCII.
-    pub fn new(token: Option<&str>) -> Result<Self, String> {
-        let value = token
-            .map(|t| {
-                MetadataValue::try_from(format!("Bearer {t}"))
-                    .map_err(|_| "the token must be visible ASCII (no spaces or control characters)".to_owned())
-            })
-            .transpose()?;
-        Ok(Self { value })
-    }
-}
-
-impl tonic::service::Interceptor for AddToken {
-    fn call(&mut self, mut req: Request<()>) -> Result<Request<()>, Status> {
-        if let Some(v) = &self.value {
-            req.metadata_mut().insert(AUTH_HEADER, v.clone());
-        }
-        Ok(req)
     }
 }
 

@@ -8,14 +8,14 @@ use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status, Streaming};
 
 use crate::PROTOCOL_VERSION;
-use crate::conversions::{
+use crate::error::ServerError;
+use crate::registry::{CallKind, CreateArgs, Registry};
+use pmtg_core::EnvError;
+use pmtg_proto::codec::{
     autoreset_from_proto, autoreset_to_proto, config_to_proto, encode_f32, key_to_proto, overrides_from_proto,
     spec_to_proto,
 };
-use crate::error::ServerError;
-use crate::proto::{self, env_service_server::EnvService};
-use crate::registry::{CallKind, CreateArgs, Registry};
-use pmtg_core::EnvError;
+use pmtg_proto::proto::{self, env_service_server::EnvService};
 
 #[derive(Debug, Clone)]
 pub(crate) struct EnvServiceImpl {
@@ -121,7 +121,7 @@ impl EnvServiceImpl {
         let out = self
             .registry
             .with_session(&req.session_id, CallKind::Other, move |s| {
-                let actions = crate::decode_f32(&bytes).ok_or_else(|| s.action_shape_error(bytes.len()))?;
+                let actions = pmtg_proto::decode_f32(&bytes).ok_or_else(|| s.action_shape_error(bytes.len()))?;
                 s.step(&actions)
             })
             .await?;

@@ -6,7 +6,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use pmtg_core::{AutoresetMode, Overrides, SeedSpec};
-use pmtg_server::client::Client;
+use pmtg_proto::client::Client;
 
 #[test]
 fn binary_prints_its_address_serves_and_stops_on_sigterm() {

@@ -13,8 +13,8 @@
 
 use std::time::Duration;
 
-use pmtg_server::client::{ClientOptions, RawClient, connect_channel, raw_client};
-use pmtg_server::proto;
+use pmtg_proto::client::{ClientOptions, RawClient, connect_channel, raw_client};
+use pmtg_proto::proto;
 use prost::Message;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;

@@ -12,9 +12,10 @@ use std::time::{Duration, Instant};
 
 use clap::Parser;
 use pmtg_core::{AutoresetMode, Overrides, SeedSpec, Session, rng::Rng};
-use pmtg_server::client::{Client, create_request, step_output};
-use pmtg_server::proto::{self, session_request::Request as Rq, session_response::Response as Rs};
-use pmtg_server::{ServerConfig, encode_f32};
+use pmtg_proto::client::{Client, create_request, step_output};
+use pmtg_proto::encode_f32;
+use pmtg_proto::proto::{self, session_request::Request as Rq, session_response::Response as Rs};
+use pmtg_server::ServerConfig;
 
 #[derive(Debug, Parser)]
 #[command(about = "Benchmark an env in-process and over gRPC")]

@@ -18,9 +18,10 @@ use std::time::{Duration, Instant};
 
 use clap::Parser;
 use pmtg_core::{AutoresetMode, Overrides, SeedSpec, Session, Value, rng::Rng};
-use pmtg_server::client::{Client, StreamSession, create_request, step_output};
-use pmtg_server::proto::{self, session_request::Request as Rq, session_response::Response as Rs};
-use pmtg_server::{ServerConfig, encode_f32};
+use pmtg_proto::client::{Client, StreamSession, create_request, step_output};
+use pmtg_proto::encode_f32;
+use pmtg_proto::proto::{self, session_request::Request as Rq, session_response::Response as Rs};
+use pmtg_server::ServerConfig;
 
 #[derive(Debug, Parser)]
 #[command(about = "Concurrent clients against one pmtg-server: isolation, throughput, fairness")]
@@ -145,7 +146,7 @@ async fn client_run(target: String, env: Env, i: usize, steps: usize) -> Result<
     else {
         return Err("reset: unexpected response".into());
     };
-    h.f32s(&pmtg_server::decode_f32(&r.observations).ok_or("reset: bad observations")?);
+    h.f32s(&pmtg_proto::decode_f32(&r.observations).ok_or("reset: bad observations")?);
     let mut rng = Rng::new(seed_of(i));
     for k in 0..steps {
         let req = proto::StepRequest { session_id: id.clone(), actions: encode_f32(&action(env, &mut rng)) };

@@ -1,5 +1,6 @@
-//! Conversions between `pmtg.v1` messages and the domain (the mapping of
-//! errors to statuses is `error.rs`).
+//! Conversions between `pmtg.v1` messages and the domain types of
+//! `pmtg-core`, shared by the server and every client (the server's mapping
+//! of errors to statuses is `pmtg-server`'s `error.rs`).
 
 use std::collections::{BTreeMap, HashMap};
 
@@ -25,7 +26,7 @@ pub fn decode_f32(bytes: &[u8]) -> Option<Vec<f32>> {
     Some(bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
 }
 
-pub(crate) fn value_to_proto(v: &Value) -> proto::ConfigValue {
+pub fn value_to_proto(v: &Value) -> proto::ConfigValue {
     use proto::config_value::Kind;
     let kind = match v {
         Value::Number(x) => Kind::Number(*x),
@@ -36,11 +37,11 @@ pub(crate) fn value_to_proto(v: &Value) -> proto::ConfigValue {
     proto::ConfigValue { kind: Some(kind) }
 }
 
-pub(crate) fn config_to_proto(values: &BTreeMap<String, Value>) -> HashMap<String, proto::ConfigValue> {
+pub fn config_to_proto(values: &BTreeMap<String, Value>) -> HashMap<String, proto::ConfigValue> {
     values.iter().map(|(k, v)| (k.clone(), value_to_proto(v))).collect()
 }
 
-pub(crate) fn overrides_from_proto(config: HashMap<String, proto::ConfigValue>) -> Result<Overrides, EnvError> {
+pub fn overrides_from_proto(config: HashMap<String, proto::ConfigValue>) -> Result<Overrides, EnvError> {
     use proto::config_value::Kind;
     config
         .into_iter()
@@ -59,7 +60,7 @@ pub(crate) fn overrides_from_proto(config: HashMap<String, proto::ConfigValue>) 
         .collect()
 }
 
-fn tensor_to_proto(t: &TensorSpec) -> proto::TensorSpec {
+pub fn tensor_to_proto(t: &TensorSpec) -> proto::TensorSpec {
     proto::TensorSpec {
         name: t.name.clone(),
         shape: vec![t.dim() as u32],
@@ -70,7 +71,7 @@ fn tensor_to_proto(t: &TensorSpec) -> proto::TensorSpec {
     }
 }
 
-pub(crate) fn spec_to_proto(s: &EnvSpec) -> proto::EnvSpec {
+pub fn spec_to_proto(s: &EnvSpec) -> proto::EnvSpec {
     proto::EnvSpec {
         observation: Some(tensor_to_proto(&s.observation)),
         action: Some(tensor_to_proto(&s.action)),
@@ -80,7 +81,7 @@ pub(crate) fn spec_to_proto(s: &EnvSpec) -> proto::EnvSpec {
     }
 }
 
-pub(crate) fn key_to_proto(k: &ConfigKey) -> proto::ConfigKeySpec {
+pub fn key_to_proto(k: &ConfigKey) -> proto::ConfigKeySpec {
     let (ty, min, max, choices) = match &k.kind {
         KeyKind::Number { min, max, .. } => (proto::ConfigType::Number, Some(*min), Some(*max), vec![]),
         KeyKind::Integer { min, max, .. } => (proto::ConfigType::Integer, Some(*min as f64), Some(*max as f64), vec![]),
@@ -100,7 +101,7 @@ pub(crate) fn key_to_proto(k: &ConfigKey) -> proto::ConfigKeySpec {
     }
 }
 
-pub(crate) fn autoreset_from_proto(v: i32) -> Result<AutoresetMode, EnvError> {
+pub fn autoreset_from_proto(v: i32) -> Result<AutoresetMode, EnvError> {
     match proto::AutoresetMode::try_from(v) {
         Ok(proto::AutoresetMode::Unspecified | proto::AutoresetMode::NextStep) => Ok(AutoresetMode::NextStep),
         Ok(proto::AutoresetMode::SameStep) => Ok(AutoresetMode::SameStep),
@@ -112,7 +113,7 @@ pub(crate) fn autoreset_from_proto(v: i32) -> Result<AutoresetMode, EnvError> {
     }
 }
 
-pub(crate) fn autoreset_to_proto(m: AutoresetMode) -> proto::AutoresetMode {
+pub fn autoreset_to_proto(m: AutoresetMode) -> proto::AutoresetMode {
     match m {
         AutoresetMode::NextStep => proto::AutoresetMode::NextStep,
         AutoresetMode::SameStep => proto::AutoresetMode::SameStep,
@@ -120,8 +121,8 @@ pub(crate) fn autoreset_to_proto(m: AutoresetMode) -> proto::AutoresetMode {
     }
 }
 
-/// Domain specs from a proto spec (used by the Rust client).
-pub(crate) fn spec_from_proto(s: &proto::EnvSpec) -> Option<EnvSpec> {
+/// Domain specs from a proto spec (used by the clients).
+pub fn spec_from_proto(s: &proto::EnvSpec) -> Option<EnvSpec> {
     let t = |t: &proto::TensorSpec| TensorSpec {
         name: t.name.clone(),
         low: t.low.clone(),

@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use prost::Message;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let proto_root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR")?).join("../proto");
-    println!("cargo:rerun-if-changed={}", proto_root.display());
+    let proto_root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR")?);
+    println!("cargo:rerun-if-changed={}", proto_root.join("pmtg").display());
     let fds = protox::compile(["pmtg/v1/env.proto"], [&proto_root])?;
     let out = PathBuf::from(std::env::var("OUT_DIR")?);
     std::fs::write(out.join("pmtg_v1_descriptor.bin"), fds.encode_to_vec())?;

@@ -7,11 +7,47 @@ use pmtg_core::{AutoresetMode, EnvSpec, Overrides, ResetOutput, SeedSpec, StepOu
 use crate::PROTOCOL_VERSION;
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
+use tonic::metadata::MetadataValue;
 use tonic::service::interceptor::InterceptedService;
 use tonic::transport::{Certificate, Channel, ClientTlsConfig, Endpoint};
 use tonic::{Status, Streaming};
 
-use crate::security::AddToken;
+/// The metadata key the token travels in (`authorization: Bearer <token>`).
+pub const AUTH_HEADER: &str = "authorization";
+
+/// A client-side interceptor that adds `authorization: Bearer <token>`.
+#[derive(Clone, Default)]
+pub struct AddToken {
+    value: Option<MetadataValue<tonic::metadata::Ascii>>,
+}
+
+impl std::fmt::Debug for AddToken {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AddToken").field("set", &self.value.is_some()).finish()
+    }
+}
+
+impl AddToken {
+    /// `None` adds nothing. Errors when the token is not visible ASCII.
+    pub fn new(token: Option<&str>) -> Result<Self, String> {
+        let value = token
+            .map(|t| {
+                MetadataValue::try_from(format!("Bearer {t}"))
+                    .map_err(|_| "the token must be visible ASCII (no spaces or control characters)".to_owned())
+            })
+            .transpose()?;
+        Ok(Self { value })
+    }
+}
+
+impl tonic::service::Interceptor for AddToken {
+    fn call(&mut self, mut req: tonic::Request<()>) -> Result<tonic::Request<()>, Status> {
+        if let Some(v) = &self.value {
+            req.metadata_mut().insert(AUTH_HEADER, v.clone());
+        }
+        Ok(req)
+    }
+}
 
 /// The generated client with the token interceptor.
 pub type RawClient = EnvServiceClient<InterceptedService<Channel, AddToken>>;
@@ -77,7 +113,7 @@ pub fn raw_client(channel: Channel, opts: &ClientOptions) -> Result<RawClient, S
         .max_encoding_message_size(opts.max_message_bytes))
 }
 
-use crate::conversions::{autoreset_to_proto, decode_f32, encode_f32, spec_from_proto, value_to_proto};
+use crate::codec::{autoreset_to_proto, decode_f32, encode_f32, spec_from_proto, value_to_proto};
 use crate::proto::{self, env_service_client::EnvServiceClient};
 
 fn floats(bytes: &[u8], field: &str) -> Result<Vec<f32>, Status> {
