@@ -113,19 +113,11 @@ pub fn raw_client(channel: Channel, opts: &ClientOptions) -> Result<RawClient, S
         .max_encoding_message_size(opts.max_message_bytes))
 }
 
-use crate::codec::{autoreset_to_proto, decode_f32, encode_f32, spec_from_proto, value_to_proto};
+use crate::codec::{autoreset_to_proto, decode_f32, encode_f32, seed_fields, spec_from_proto, value_to_proto};
 use crate::proto::{self, env_service_client::EnvServiceClient};
 
 fn floats(bytes: &[u8], field: &str) -> Result<Vec<f32>, Status> {
     decode_f32(bytes).ok_or_else(|| Status::data_loss(format!("{field}: {} bytes is not a float32 array", bytes.len())))
-}
-
-fn seed_fields(seeds: &SeedSpec) -> (Option<u64>, Vec<u64>) {
-    match seeds {
-        SeedSpec::Continue => (None, vec![]),
-        SeedSpec::Base(s) => (Some(*s), vec![]),
-        SeedSpec::Each(v) => (None, v.clone()),
-    }
 }
 
 /// Builds the create request shared by the unary and streaming paths.

@@ -5,7 +5,7 @@
 use std::collections::{BTreeMap, HashMap};
 
 use pmtg_core::config::KeyKind;
-use pmtg_core::{AutoresetMode, ConfigKey, EnvError, EnvSpec, Overrides, TensorSpec, Value};
+use pmtg_core::{AutoresetMode, ConfigKey, EnvError, EnvSpec, Overrides, SeedSpec, TensorSpec, Value};
 
 use crate::proto;
 
@@ -138,6 +138,82 @@ pub fn spec_from_proto(s: &proto::EnvSpec) -> Option<EnvSpec> {
     })
 }
 
+/// The seed fields of a create or reset request (`seed`, `seeds`) from a
+/// [`SeedSpec`]; [`seed_spec`] is the inverse.
+pub fn seed_fields(seeds: &SeedSpec) -> (Option<u64>, Vec<u64>) {
+    match seeds {
+        SeedSpec::Continue => (None, vec![]),
+        SeedSpec::Base(s) => (Some(*s), vec![]),
+        SeedSpec::Each(v) => (None, v.clone()),
+    }
+}
+
+/// A [`SeedSpec`] from a request's `seed` and `seeds`: at most one may be set.
+pub fn seed_spec(seed: Option<u64>, seeds: Vec<u64>) -> Result<SeedSpec, EnvError> {
+    match (seed, seeds.is_empty()) {
+        (Some(_), false) => Err(EnvError::InvalidArgument {
+            field: "seed".into(),
+            reason: "seed and seeds are mutually exclusive; set one".into(),
+        }),
+        (Some(s), true) => Ok(SeedSpec::Base(s)),
+        (None, false) => Ok(SeedSpec::Each(seeds)),
+        (None, true) => Ok(SeedSpec::Continue),
+    }
+}
+
+/// A decoded `CreateSessionRequest`: every field checked that can be checked
+/// without the catalog (the env id and the config's keys are the domain's).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CreateRequest {
+    /// Environment id.
+    pub env_id: String,
+    /// Config overrides.
+    pub overrides: Overrides,
+    /// Batch size, at least 1 (0 on the wire means 1).
+    pub num_envs: usize,
+    /// Seeds.
+    pub seeds: SeedSpec,
+    /// Autoreset mode.
+    pub mode: AutoresetMode,
+    /// The client's protocol version ("" when it sent none).
+    pub client_protocol_version: String,
+}
+
+/// Decodes a create request.
+pub fn decode_create(req: proto::CreateSessionRequest) -> Result<CreateRequest, EnvError> {
+    Ok(CreateRequest {
+        overrides: overrides_from_proto(req.config)?,
+        num_envs: req.num_envs.max(1) as usize,
+        seeds: seed_spec(req.seed, req.seeds)?,
+        mode: autoreset_from_proto(req.autoreset_mode)?,
+        env_id: req.env_id,
+        client_protocol_version: req.client_protocol_version,
+    })
+}
+
+/// A decoded `ResetRequest`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResetRequest {
+    /// Session id.
+    pub session_id: String,
+    /// Seeds.
+    pub seeds: SeedSpec,
+    /// Which envs to reset (`None`: all).
+    pub mask: Option<Vec<bool>>,
+}
+
+/// Decodes a reset request.
+pub fn decode_reset(req: proto::ResetRequest) -> Result<ResetRequest, EnvError> {
+    let mask = (!req.reset_mask.is_empty()).then(|| req.reset_mask.iter().map(|&b| b != 0).collect());
+    Ok(ResetRequest { session_id: req.session_id, seeds: seed_spec(req.seed, req.seeds)?, mask })
+}
+
+/// A step request's actions for `session`: INVALID_ARGUMENT naming the field
+/// and the expected size when the bytes are not a whole float32 array.
+pub fn decode_actions(bytes: &[u8], session: &pmtg_core::Session) -> Result<Vec<f32>, EnvError> {
+    decode_f32(bytes).ok_or_else(|| session.action_shape_error(bytes.len()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -148,5 +224,15 @@ mod tests {
         assert_eq!(decode_f32(&encode_f32(&v)).unwrap(), v);
         assert!(decode_f32(&[0, 1, 2]).is_none());
         assert_eq!(encode_f32(&[1.0]), 1.0f32.to_le_bytes());
+    }
+
+    #[test]
+    fn seed_fields_and_seed_spec_are_inverse() {
+        for spec in [SeedSpec::Continue, SeedSpec::Base(7), SeedSpec::Each(vec![1, 2, 3])] {
+            let (seed, seeds) = seed_fields(&spec);
+            assert_eq!(seed_spec(seed, seeds).unwrap(), spec);
+        }
+        let err = seed_spec(Some(1), vec![2]).unwrap_err().to_string();
+        assert!(err.contains("seed") && err.contains("mutually exclusive"), "{err}");
     }
 }

@@ -4,15 +4,18 @@
 //! and the domain either accept the request or refuse it with a client-error
 //! status; a panic, an INTERNAL or UNKNOWN status, an empty message or a
 //! non-finite number in an accepted answer is a bug (the function panics).
-//! Used by the cargo-fuzz target in `fuzz/` and by a seeded smoke test here.
+//! Decoding is the service's own path (`pmtg_proto::codec::decode_create`,
+//! `decode_reset`, `decode_actions`), so the fuzzer tests what the server
+//! runs. Used by the cargo-fuzz target in `fuzz/` and by a seeded smoke test
+//! here; it lives in the server because it checks the server's status
+//! mapping (`ServerError` to `tonic::Status`).
 
 use pmtg_core::{AutoresetMode, EnvError, SeedSpec, Session};
 use prost::Message;
 use tonic::Code;
 
 use crate::error::ServerError;
-use crate::service::seed_spec;
-use pmtg_proto::codec::{autoreset_from_proto, overrides_from_proto};
+use pmtg_proto::codec::{decode_actions, decode_create, decode_reset, overrides_from_proto};
 use pmtg_proto::proto;
 
 fn refused(e: EnvError) {
@@ -44,25 +47,19 @@ pub fn one_input(data: &[u8]) {
     match which % 4 {
         0 => {
             let Ok(req) = proto::CreateSessionRequest::decode(body) else { return };
-            let overrides = match overrides_from_proto(req.config) {
-                Ok(o) => o,
+            let req = match decode_create(req) {
+                Ok(r) => r,
                 Err(e) => return refused(e),
             };
-            let seeds = match seed_spec(req.seed, req.seeds) {
-                Ok(s) => s,
-                Err(e) => return refused(e),
-            };
-            if let Err(e) = autoreset_from_proto(req.autoreset_mode) {
-                return refused(e);
-            }
             let catalog = pmtg_envs::catalog();
             let kind = match catalog.get(&req.env_id) {
                 Ok(k) => k.clone(),
                 Err(e) => return refused(e),
             };
+            let overrides = req.overrides;
             // Bounded like a server with max_envs_per_session = 4; seeds as the registry resolves them.
-            let n = req.num_envs.clamp(1, 4) as usize;
-            let seeds = match seeds.per_env("seeds", n) {
+            let n = req.num_envs.min(4);
+            let seeds = match req.seeds.per_env("seeds", n) {
                 Ok(s) => s.unwrap_or_else(|| (0..n as u64).collect()),
                 Err(e) => return refused(e),
             };
@@ -94,8 +91,9 @@ pub fn one_input(data: &[u8]) {
         2 => {
             let Ok(req) = proto::StepRequest::decode(body) else { return };
             let mut s = session();
-            let Some(actions) = pmtg_proto::decode_f32(&req.actions) else {
-                return refused(s.action_shape_error(req.actions.len()));
+            let actions = match decode_actions(&req.actions, &s) {
+                Ok(a) => a,
+                Err(e) => return refused(e),
             };
             match s.step(&actions) {
                 Ok(out) => {
@@ -109,13 +107,11 @@ pub fn one_input(data: &[u8]) {
         _ => {
             let Ok(req) = proto::ResetRequest::decode(body) else { return };
             let mut s = session();
-            let seeds = match seed_spec(req.seed, req.seeds) {
-                Ok(s) => s,
+            let r = match decode_reset(req) {
+                Ok(r) => r,
                 Err(e) => return refused(e),
             };
-            let mask: Option<Vec<bool>> =
-                (!req.reset_mask.is_empty()).then(|| req.reset_mask.iter().map(|&b| b != 0).collect());
-            match s.reset(&seeds, mask.as_deref()) {
+            match s.reset(&r.seeds, r.mask.as_deref()) {
                 Ok(out) => finite(&out.observations),
                 Err(e) => refused(e),
             }

@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use pmtg_core::{SeedSpec, env::describe};
+use pmtg_core::env::describe;
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status, Streaming};
@@ -12,8 +12,8 @@ use crate::error::ServerError;
 use crate::registry::{CallKind, CreateArgs, Registry};
 use pmtg_core::EnvError;
 use pmtg_proto::codec::{
-    autoreset_from_proto, autoreset_to_proto, config_to_proto, encode_f32, key_to_proto, overrides_from_proto,
-    spec_to_proto,
+    autoreset_to_proto, config_to_proto, decode_actions, decode_create, decode_reset, encode_f32, key_to_proto,
+    overrides_from_proto, spec_to_proto,
 };
 use pmtg_proto::proto::{self, env_service_server::EnvService};
 
@@ -25,18 +25,6 @@ pub(crate) struct EnvServiceImpl {
     envs: Result<proto::ListEnvsResponse, Status>,
     /// Whether the server was started with a bearer token.
     auth_required: bool,
-}
-
-pub(crate) fn seed_spec(seed: Option<u64>, seeds: Vec<u64>) -> Result<SeedSpec, EnvError> {
-    match (seed, seeds.is_empty()) {
-        (Some(_), false) => Err(EnvError::InvalidArgument {
-            field: "seed".into(),
-            reason: "seed and seeds are mutually exclusive; set one".into(),
-        }),
-        (Some(s), true) => Ok(SeedSpec::Base(s)),
-        (None, false) => Ok(SeedSpec::Each(seeds)),
-        (None, true) => Ok(SeedSpec::Continue),
-    }
 }
 
 fn major(v: &str) -> &str {
@@ -86,13 +74,9 @@ impl EnvServiceImpl {
                 server: PROTOCOL_VERSION.to_owned(),
             });
         }
-        let args = CreateArgs {
-            env_id: req.env_id,
-            overrides: overrides_from_proto(req.config)?,
-            num_envs: req.num_envs.max(1) as usize,
-            seeds: seed_spec(req.seed, req.seeds)?,
-            mode: autoreset_from_proto(req.autoreset_mode)?,
-        };
+        let r = decode_create(req)?;
+        let args =
+            CreateArgs { env_id: r.env_id, overrides: r.overrides, num_envs: r.num_envs, seeds: r.seeds, mode: r.mode };
         let (id, session) = self.registry.create(args).await?;
         let s = session.lock().await;
         let resp = proto::CreateSessionResponse {
@@ -108,11 +92,10 @@ impl EnvServiceImpl {
     }
 
     async fn do_reset(&self, req: proto::ResetRequest) -> Result<proto::ResetResponse, ServerError> {
-        let seeds = seed_spec(req.seed, req.seeds)?;
-        let mask: Option<Vec<bool>> =
-            (!req.reset_mask.is_empty()).then(|| req.reset_mask.iter().map(|&b| b != 0).collect());
-        let kind = if mask.is_none() { CallKind::FullReset } else { CallKind::Other };
-        let out = self.registry.with_session(&req.session_id, kind, move |s| s.reset(&seeds, mask.as_deref())).await?;
+        let r = decode_reset(req)?;
+        let kind = if r.mask.is_none() { CallKind::FullReset } else { CallKind::Other };
+        let (seeds, mask) = (r.seeds, r.mask);
+        let out = self.registry.with_session(&r.session_id, kind, move |s| s.reset(&seeds, mask.as_deref())).await?;
         Ok(proto::ResetResponse { observations: encode_f32(&out.observations), infos: encode_f32(&out.infos) })
     }
 
@@ -121,7 +104,7 @@ impl EnvServiceImpl {
         let out = self
             .registry
             .with_session(&req.session_id, CallKind::Other, move |s| {
-                let actions = pmtg_proto::decode_f32(&bytes).ok_or_else(|| s.action_shape_error(bytes.len()))?;
+                let actions = decode_actions(&bytes, s)?;
                 s.step(&actions)
             })
             .await?;
