@@ -4,8 +4,8 @@
 
 use std::sync::Arc;
 
-use pmtg_core::rng::Rng;
-use pmtg_core::{AutoresetMode, Config, EnvKind, EnvSpec, Overrides, SeedSpec};
+use pmtg_core::rollout::{BatchEnv, Episode, run_episodes};
+use pmtg_core::{AutoresetMode, Config, EnvKind, EnvSpec, Overrides, ResetOutput, SeedSpec, Session, StepOutput};
 use pmtg_proto::client::{Client, RemoteSession};
 use rayon::prelude::*;
 
@@ -48,10 +48,12 @@ pub trait Backend {
     fn run(&mut self, jobs: &[Job], mean: &[f64], std: &[f64], output: Output) -> Result<Vec<RolloutResult>, String>;
 }
 
-/// Rollouts in this process, in parallel over rayon's pool.
+/// Rollouts in this process, in parallel over rayon's pool: each job a
+/// one-env session through [`run_episodes`], the loop the remote backend runs.
 #[derive(Debug)]
 pub struct InProcess {
     kind: Arc<dyn EnvKind>,
+    overrides: Overrides,
     config: Config,
     spec: EnvSpec,
 }
@@ -62,38 +64,25 @@ impl InProcess {
         let catalog = pmtg_envs::catalog();
         let kind = catalog.get(env_id).map_err(|e| e.to_string())?.clone();
         let (config, spec) = pmtg_core::env::describe(kind.as_ref(), overrides).map_err(|e| e.to_string())?;
-        Ok(Self { kind, config, spec })
+        Ok(Self { kind, overrides: overrides.clone(), config, spec })
     }
 
-    fn rollout(&self, job: &Job, policy: &LinearPolicy) -> RolloutResult {
-        let mut env = self.kind.make(&self.config).expect("config was validated");
-        let mut rng = Rng::new(job.seed);
-        let (od, ad) = (self.spec.observation.dim(), self.spec.action.dim());
-        let mut obs = vec![0.0; od];
-        let mut info = vec![0.0; self.spec.info_keys.len()];
-        let mut action = vec![0.0; ad];
-        env.reset(&mut rng, &mut obs, &mut info);
-        let mut r = RolloutResult {
-            ret: 0.0,
-            steps: 0,
-            terminated: false,
-            stats: RunningStats::new(od),
-            infos: job.record.then(Vec::new),
-        };
-        loop {
-            r.stats.push(&obs);
-            policy.act(&obs, &mut action);
-            let tr = env.step(&action, &mut rng, &mut obs, &mut info);
-            r.ret += f64::from(tr.reward);
-            r.steps += 1;
-            if let Some(rows) = &mut r.infos {
-                rows.push(info.clone());
-            }
-            if tr.terminated || tr.truncated {
-                r.terminated = tr.terminated;
-                return r;
-            }
-        }
+    fn rollout(&self, job: &Job, policy: &LinearPolicy) -> Result<RolloutResult, String> {
+        let mut session =
+            Session::new("ars", self.kind.as_ref(), &self.overrides, vec![job.seed], AutoresetMode::NextStep)
+                .map_err(|e| e.to_string())?;
+        let mut stats = RunningStats::new(self.spec.observation.dim());
+        let mut episodes = run_episodes(&mut session, &self.spec, &[job.seed], &[job.record], |_, obs, action| {
+            stats.push(obs);
+            policy.act(obs, action);
+        })?;
+        Ok(RolloutResult::of(episodes.remove(0), stats))
+    }
+}
+
+impl RolloutResult {
+    fn of(e: Episode, stats: RunningStats) -> Self {
+        Self { ret: e.ret, steps: e.steps, terminated: e.terminated, stats, infos: e.infos }
     }
 }
 
@@ -105,19 +94,19 @@ impl Backend for InProcess {
         &self.config
     }
     fn run(&mut self, jobs: &[Job], mean: &[f64], std: &[f64], output: Output) -> Result<Vec<RolloutResult>, String> {
-        Ok(jobs
-            .par_iter()
+        jobs.par_iter()
             .map(|job| {
                 let policy =
                     LinearPolicy::new(job.weights.clone(), mean.to_vec(), std.to_vec(), output, &self.spec.action);
                 self.rollout(job, &policy)
             })
-            .collect())
+            .collect()
     }
 }
 
 /// Rollouts on pmtg-servers: job `j` goes to target `j mod T`; each target
-/// runs its share as one batched session stepped in lockstep.
+/// runs its share as one batched session stepped in lockstep by
+/// [`run_episodes`] (one thread per target).
 #[derive(Debug)]
 pub struct Remote {
     rt: tokio::runtime::Runtime,
@@ -131,7 +120,8 @@ pub struct Remote {
 }
 
 impl Remote {
-    /// Connects to every target and checks the env.
+    /// Connects to every target and asks the first one for the env's
+    /// resolved config and specs (`DescribeEnv`).
     pub fn new(targets: &[String], env_id: &str, overrides: &Overrides) -> Result<Self, String> {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
@@ -145,16 +135,17 @@ impl Remote {
             }
             Ok::<_, String>(out)
         })?;
-        // The resolved config and specs, from a local resolution of the same overrides
-        // (the server validates them again at session creation).
-        let local = InProcess::new(env_id, overrides)?;
+        let first = clients.first().ok_or("no --target given")?;
+        let (config, spec) = rt
+            .block_on(first.describe(env_id, overrides))
+            .map_err(|e| format!("--target {}: DescribeEnv {env_id}: {}", targets[0], e.message()))?;
         Ok(Self {
             rt,
             clients,
             env_id: env_id.to_owned(),
             overrides: overrides.clone(),
-            config: local.config,
-            spec: local.spec,
+            config,
+            spec,
             sessions: Default::default(),
         })
     }
@@ -176,68 +167,6 @@ impl Remote {
     }
 }
 
-async fn lockstep(
-    session: &mut RemoteSession,
-    jobs: Vec<(usize, Job)>,
-    mean: Vec<f64>,
-    std: Vec<f64>,
-    output: Output,
-    spec: EnvSpec,
-) -> Result<Vec<(usize, RolloutResult)>, String> {
-    let n = jobs.len();
-    let (od, ad, ik) = (spec.observation.dim(), spec.action.dim(), spec.info_keys.len());
-    let policies: Vec<LinearPolicy> = jobs
-        .iter()
-        .map(|(_, j)| LinearPolicy::new(j.weights.clone(), mean.clone(), std.clone(), output, &spec.action))
-        .collect();
-    let seeds = jobs.iter().map(|(_, j)| j.seed).collect();
-    let reset = session.reset(&SeedSpec::Each(seeds), None).await.map_err(|e| e.message().to_owned())?;
-    let mut obs = reset.observations;
-    let mut results: Vec<RolloutResult> = jobs
-        .iter()
-        .map(|(_, j)| RolloutResult {
-            ret: 0.0,
-            steps: 0,
-            terminated: false,
-            stats: RunningStats::new(od),
-            infos: j.record.then(Vec::new),
-        })
-        .collect();
-    let mut done = vec![false; n];
-    // A valid filler action for copies whose rollout is over.
-    let filler: Vec<f32> = (0..ad).map(|i| (spec.action.low[i] + spec.action.high[i]) / 2.0).collect();
-    let mut actions = vec![0.0f32; n * ad];
-    while !done.iter().all(|&d| d) {
-        for i in 0..n {
-            let a = &mut actions[i * ad..(i + 1) * ad];
-            if done[i] {
-                a.copy_from_slice(&filler);
-            } else {
-                results[i].stats.push(&obs[i * od..(i + 1) * od]);
-                policies[i].act(&obs[i * od..(i + 1) * od], a);
-            }
-        }
-        let out = session.step(&actions).await.map_err(|e| e.message().to_owned())?;
-        for i in 0..n {
-            if done[i] {
-                continue;
-            }
-            let r = &mut results[i];
-            r.ret += f64::from(out.rewards[i]);
-            r.steps += 1;
-            if let Some(rows) = &mut r.infos {
-                rows.push(out.infos[i * ik..(i + 1) * ik].to_vec());
-            }
-            if out.terminated[i] != 0 || out.truncated[i] != 0 {
-                r.terminated = out.terminated[i] != 0;
-                done[i] = true;
-            }
-        }
-        obs = out.observations;
-    }
-    Ok(jobs.into_iter().map(|(j, _)| j).zip(results).collect())
-}
-
 impl Backend for Remote {
     fn spec(&self) -> &EnvSpec {
         &self.spec
@@ -256,24 +185,41 @@ impl Backend for Remote {
             let key = (target, share.len());
             taken.push((key, self.take_session(target, share.len())?, share));
         }
-        let spec = self.spec.clone();
-        let finished = self.rt.block_on(async {
-            let handles: Vec<_> = taken
+        let (handle, spec) = (self.rt.handle().clone(), &self.spec);
+        let finished: Vec<_> = std::thread::scope(|scope| {
+            let threads: Vec<_> = taken
                 .into_iter()
-                .map(|(key, mut session, share)| {
-                    let (mean, std, spec) = (mean.to_vec(), std.to_vec(), spec.clone());
-                    tokio::spawn(async move {
-                        let r = lockstep(&mut session, share, mean, std, output, spec).await;
-                        (key, session, r)
+                .map(|(key, session, share)| {
+                    let handle = handle.clone();
+                    scope.spawn(move || {
+                        let mut env = Blocking { handle, session };
+                        let policies: Vec<LinearPolicy> = share
+                            .iter()
+                            .map(|(_, j)| {
+                                LinearPolicy::new(j.weights.clone(), mean.to_vec(), std.to_vec(), output, &spec.action)
+                            })
+                            .collect();
+                        let seeds: Vec<u64> = share.iter().map(|(_, j)| j.seed).collect();
+                        let record: Vec<bool> = share.iter().map(|(_, j)| j.record).collect();
+                        let mut stats: Vec<RunningStats> =
+                            (0..share.len()).map(|_| RunningStats::new(spec.observation.dim())).collect();
+                        let r = run_episodes(&mut env, spec, &seeds, &record, |i, obs, action| {
+                            stats[i].push(obs);
+                            policies[i].act(obs, action);
+                        })
+                        .map(|eps| {
+                            share
+                                .iter()
+                                .map(|(j, _)| *j)
+                                .zip(eps.into_iter().zip(stats).map(|(e, s)| RolloutResult::of(e, s)))
+                                .collect::<Vec<_>>()
+                        });
+                        (key, env.session, r)
                     })
                 })
                 .collect();
-            let mut out = Vec::new();
-            for h in handles {
-                out.push(h.await.map_err(|e| e.to_string())?);
-            }
-            Ok::<_, String>(out)
-        })?;
+            threads.into_iter().map(|h| h.join().expect("a rollout thread panicked")).collect()
+        });
         let mut all: Vec<Option<RolloutResult>> = vec![None; jobs.len()];
         for (key, session, r) in finished {
             self.sessions.insert(key, session);
@@ -282,5 +228,22 @@ impl Backend for Remote {
             }
         }
         all.into_iter().map(|r| r.ok_or_else(|| "a rollout returned no result".to_owned())).collect()
+    }
+}
+
+/// A remote session driven from a plain thread.
+struct Blocking {
+    handle: tokio::runtime::Handle,
+    session: RemoteSession,
+}
+
+impl BatchEnv for Blocking {
+    fn reset_each(&mut self, seeds: &[u64]) -> Result<ResetOutput, String> {
+        self.handle
+            .block_on(self.session.reset(&SeedSpec::Each(seeds.to_vec()), None))
+            .map_err(|e| e.message().to_owned())
+    }
+    fn step_all(&mut self, actions: &[f32]) -> Result<StepOutput, String> {
+        self.handle.block_on(self.session.step(actions)).map_err(|e| e.message().to_owned())
     }
 }

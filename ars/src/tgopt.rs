@@ -19,7 +19,8 @@ use std::fmt::Write as _;
 use std::sync::Arc;
 
 use pmtg_core::rng::Rng;
-use pmtg_core::{Config, EnvKind, Overrides, Value};
+use pmtg_core::rollout::run_episodes;
+use pmtg_core::{AutoresetMode, Config, EnvKind, Overrides, Session, Value};
 use rayon::prelude::*;
 
 /// One searched key and its search bounds.
@@ -94,36 +95,29 @@ pub struct Generation {
     pub best_ever: Scored,
 }
 
-/// Scores one candidate.
+/// Scores one candidate: its episodes (one per seed) in one session,
+/// through the rollout loop every other caller runs.
 fn score(kind: &dyn EnvKind, config: &Config, seeds: &[u64], target_speed: Option<f64>) -> (f64, f64, usize) {
+    let mut session = Session::new("tg-search", kind, config.values(), seeds.to_vec(), AutoresetMode::NextStep)
+        .expect("config was validated");
+    let spec = session.spec().clone();
+    let d_at = spec.info_keys.iter().position(|k| k == "distance").expect("minitaur info has distance");
+    let record = vec![true; seeds.len()];
+    let episodes = run_episodes(&mut session, &spec, seeds, &record, |_, _, action| action.fill(0.0))
+        .expect("the TG search's own session steps");
     let (mut total, mut dist, mut falls) = (0.0, 0.0, 0);
-    for &seed in seeds {
-        let mut env = kind.make(config).expect("config was validated");
-        let spec = env.spec().clone();
-        let d_at = spec.info_keys.iter().position(|k| k == "distance").expect("minitaur info has distance");
-        let mut rng = Rng::new(seed);
-        let mut obs = vec![0.0; spec.observation.dim()];
-        let mut info = vec![0.0; spec.info_keys.len()];
-        let action = vec![0.0; spec.action.dim()];
-        env.reset(&mut rng, &mut obs, &mut info);
-        let x0 = f64::from(info[d_at]);
-        let max = f64::from(spec.max_episode_steps);
-        let mut steps = 0u32;
-        loop {
-            let tr = env.step(&action, &mut rng, &mut obs, &mut info);
-            steps += 1;
-            if tr.terminated || tr.truncated {
-                let d = f64::from(info[d_at]) - x0;
-                dist += d;
-                if tr.terminated {
-                    falls += 1;
-                    total += d.min(0.0) - 1.0 - (1.0 - f64::from(steps) / max);
-                } else {
-                    let cap = target_speed.map_or(f64::INFINITY, |v| v * max * spec.control_dt);
-                    total += d - 2.0 * (d - cap).max(0.0);
-                }
-                break;
-            }
+    let max = f64::from(spec.max_episode_steps);
+    for e in episodes {
+        let x0 = f64::from(e.reset_info.as_ref().expect("recorded")[d_at]);
+        let last = e.infos.as_ref().and_then(|rows| rows.last()).expect("at least one step");
+        let d = f64::from(last[d_at]) - x0;
+        dist += d;
+        if e.terminated {
+            falls += 1;
+            total += d.min(0.0) - 1.0 - (1.0 - e.steps as f64 / max);
+        } else {
+            let cap = target_speed.map_or(f64::INFINITY, |v| v * max * spec.control_dt);
+            total += d - 2.0 * (d - cap).max(0.0);
         }
     }
     let n = seeds.len() as f64;

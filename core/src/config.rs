@@ -169,6 +169,12 @@ pub struct Config {
 }
 
 impl Config {
+    /// A config resolved elsewhere (a server's `DescribeEnv` answer: every
+    /// schema key, checked there), taken as it is.
+    pub fn from_resolved(values: BTreeMap<String, Value>) -> Self {
+        Self { values }
+    }
+
     /// All values, by key.
     pub fn values(&self) -> &BTreeMap<String, Value> {
         &self.values

@@ -16,6 +16,7 @@ pub mod env;
 pub mod error;
 pub mod pmtg;
 pub mod rng;
+pub mod rollout;
 pub mod session;
 pub mod spec;
 pub mod tg;

@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use pmtg_core::{AutoresetMode, EnvSpec, Overrides, ResetOutput, SeedSpec, StepOutput};
+use pmtg_core::{AutoresetMode, Config, EnvSpec, Overrides, ResetOutput, SeedSpec, StepOutput};
 
 use crate::PROTOCOL_VERSION;
 use tokio::sync::mpsc;
@@ -113,7 +113,9 @@ pub fn raw_client(channel: Channel, opts: &ClientOptions) -> Result<RawClient, S
         .max_encoding_message_size(opts.max_message_bytes))
 }
 
-use crate::codec::{autoreset_to_proto, decode_f32, encode_f32, seed_fields, spec_from_proto, value_to_proto};
+use crate::codec::{
+    autoreset_to_proto, decode_f32, encode_f32, overrides_from_proto, seed_fields, spec_from_proto, value_to_proto,
+};
 use crate::proto::{self, env_service_client::EnvServiceClient};
 
 fn floats(bytes: &[u8], field: &str) -> Result<Vec<f32>, Status> {
@@ -195,6 +197,19 @@ impl Client {
         let r = inner.create_session(create_request(env_id, overrides, num_envs, seeds, mode)).await?.into_inner();
         let spec = r.spec.as_ref().and_then(spec_from_proto).ok_or_else(|| Status::data_loss("create: no spec"))?;
         Ok(RemoteSession { inner, id: r.session_id, spec, num_envs: r.num_envs as usize, seeds: r.seeds })
+    }
+
+    /// The resolved config (defaults filled in) and specs of `env_id` under
+    /// `overrides`, as the server resolves them (`DescribeEnv`).
+    pub async fn describe(&self, env_id: &str, overrides: &Overrides) -> Result<(Config, EnvSpec), Status> {
+        let req = proto::DescribeEnvRequest {
+            env_id: env_id.to_owned(),
+            config: overrides.iter().map(|(k, v)| (k.clone(), value_to_proto(v))).collect(),
+        };
+        let r = self.inner.clone().describe_env(req).await?.into_inner();
+        let spec = r.spec.as_ref().and_then(spec_from_proto).ok_or_else(|| Status::data_loss("describe: no spec"))?;
+        let values = overrides_from_proto(r.config).map_err(|e| Status::data_loss(format!("describe: {e}")))?;
+        Ok((Config::from_resolved(values), spec))
     }
 
     /// Opens a Session stream.
