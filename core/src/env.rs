@@ -40,6 +40,12 @@ pub trait EnvKind: Send + Sync + std::fmt::Debug {
     fn schema(&self) -> &ConfigSchema;
     /// Builds one copy for a resolved config.
     fn make(&self, config: &Config) -> Result<Box<dyn Env>, EnvError>;
+    /// The specs of a copy for a resolved config, a pure function of it:
+    /// kinds whose copies are costly to build (a physics world) compute it
+    /// without building one. The default builds a copy.
+    fn spec(&self, config: &Config) -> Result<EnvSpec, EnvError> {
+        self.make(config).map(|e| e.spec().clone())
+    }
     /// A rough upper bound on the wall time of one control step of one copy.
     /// The server runs a call on the async runtime's worker only when
     /// `num_envs x` this is a few microseconds (cheaper than handing it to the
@@ -53,7 +59,7 @@ pub trait EnvKind: Send + Sync + std::fmt::Debug {
 /// Validates overrides against a kind and returns the config and its specs.
 pub fn describe(kind: &dyn EnvKind, overrides: &Overrides) -> Result<(Config, EnvSpec), EnvError> {
     let config = kind.schema().resolve(overrides)?;
-    let spec = kind.make(&config)?.spec().clone();
+    let spec = kind.spec(&config)?;
     Ok((config, spec))
 }
 

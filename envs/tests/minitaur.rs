@@ -288,3 +288,24 @@ fn links_push_on_each_other_only_in_contact() {
     let (n, widest) = forces_across_gaps(0.002, 3.0, 0.002);
     assert_eq!(n, 0, "link-link forces across gaps up to {:.1} mm", widest * 1e3);
 }
+
+#[test]
+fn the_spec_is_the_built_envs_without_building_a_world() {
+    let kind = MinitaurKind::new();
+    let cases: Vec<Vec<(&str, Value)>> = vec![
+        vec![],
+        vec![("controller", Value::Text("reactive".into()))],
+        vec![("info_body_poses", Value::Flag(true)), ("episode_seconds", Value::Number(3.0))],
+        vec![
+            ("randomize_friction", Value::Number(0.2)),
+            ("randomize_latency", Value::Number(0.01)),
+            ("latency", Value::Number(0.01)),
+        ],
+    ];
+    for pairs in cases {
+        let o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), v.clone())).collect();
+        let config = kind.schema().resolve(&o).unwrap();
+        let built = kind.make(&config).unwrap().spec().clone();
+        assert_eq!(kind.spec(&config).unwrap(), built, "{pairs:?}");
+    }
+}

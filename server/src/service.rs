@@ -21,7 +21,7 @@ use pmtg_proto::proto::{self, env_service_server::EnvService};
 pub(crate) struct EnvServiceImpl {
     registry: Arc<Registry>,
     /// The ListEnvs answer: the catalog and its default specs never change,
-    /// so it is built once (that builds every env, physics worlds included).
+    /// so it is built once (`EnvKind::spec`: no physics world is built).
     envs: Result<proto::ListEnvsResponse, Status>,
     /// Whether the server was started with a bearer token.
     auth_required: bool,

@@ -423,6 +423,9 @@ impl EnvKind for MinitaurKind {
     fn make(&self, config: &Config) -> Result<Box<dyn Env>, EnvError> {
         Ok(Box::new(Minitaur::new(config)?))
     }
+    fn spec(&self, config: &Config) -> Result<EnvSpec, EnvError> {
+        Minitaur::spec_of(config)
+    }
     fn step_cost_hint(&self) -> std::time::Duration {
         // About 0.2 ms per control step here; well above the inline budget.
         std::time::Duration::from_micros(200)
@@ -552,9 +555,43 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
     })
 }
 
+/// Everything a Minitaur is made of but its physics world: the typed
+/// settings, the PMTG layer and the spec, from a resolved config.
+struct Plan {
+    s: Settings,
+    layer: PmtgLayer<LegTg>,
+    spec: EnvSpec,
+    max_steps: u32,
+}
+
 impl Minitaur {
     /// A Minitaur for a resolved config.
     pub fn new(c: &Config) -> Result<Self, EnvError> {
+        let Plan { s, layer, spec, max_steps } = Self::plan(c)?;
+        let obs_dim = spec.observation.dim();
+        let ep = EpisodeParams { latency: s.latency, imu_noise: s.imu_noise };
+        Ok(Self {
+            spec,
+            robot: Robot::new(s.robot),
+            s,
+            layer,
+            pushes: Vec::new(),
+            ep,
+            drawn: Vec::new(),
+            imu_history: VecDeque::new(),
+            time: 0.0,
+            steps: 0,
+            max_steps,
+            last_obs: vec![0.0; obs_dim],
+        })
+    }
+
+    /// The spec for a resolved config, without building a physics world.
+    pub fn spec_of(c: &Config) -> Result<EnvSpec, EnvError> {
+        Self::plan(c).map(|p| p.spec)
+    }
+
+    fn plan(c: &Config) -> Result<Plan, EnvError> {
         let physics_dt = c.number("physics_dt");
         let control_dt = c.number("control_dt");
         let ratio = control_dt / physics_dt;
@@ -675,22 +712,7 @@ impl Minitaur {
             info_keys.push(format!("episode_{}", r.key.name()));
         }
         let spec = EnvSpec { observation, action, info_keys, max_episode_steps: max_steps, control_dt };
-        let obs_dim = spec.observation.dim();
-        let ep = EpisodeParams { latency: s.latency, imu_noise: s.imu_noise };
-        Ok(Self {
-            spec,
-            robot: Robot::new(s.robot),
-            s,
-            layer,
-            pushes: Vec::new(),
-            ep,
-            drawn: Vec::new(),
-            imu_history: VecDeque::new(),
-            time: 0.0,
-            steps: 0,
-            max_steps,
-            last_obs: vec![0.0; obs_dim],
-        })
+        Ok(Plan { s, layer, spec, max_steps })
     }
 
     /// The simulated robot.
