@@ -6,9 +6,13 @@
 //! * [`motor`]: the DC-motor PD law.
 //! * [`robot`]: the rigid-body model (chassis, four five-bar legs) in rapier.
 //! * [`env`]: the `minitaur` environment: PMTG or reactive control, the
-//!   speed profile, the reward, random pushes.
+//!   speed profile, the reward, random pushes, the stepping.
+//! * [`schema`]: the env family and its config schema.
+//! * [`randomize`]: per-episode domain randomisation specs.
 
 pub mod env;
 pub mod leg;
 pub mod motor;
+pub mod randomize;
 pub mod robot;
+pub mod schema;

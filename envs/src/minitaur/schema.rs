@@ -1,0 +1,235 @@
+//! The `minitaur` env family: its id, description and config schema (every
+//! key with its default and bounds), and its constructor.
+
+use pmtg_core::config::{Config, ConfigKey, ConfigSchema};
+use pmtg_core::env::{Env, EnvKind};
+use pmtg_core::error::EnvError;
+use pmtg_core::spec::EnvSpec;
+
+use super::env::{ID, Minitaur, TG_AMPLITUDE_MAX, TG_FREQUENCY_MAX, TG_HEIGHT_RANGE};
+use super::randomize::RANDOMIZE_DOC;
+
+/// The minitaur env family.
+#[derive(Debug)]
+pub struct MinitaurKind {
+    schema: ConfigSchema,
+}
+
+impl Default for MinitaurKind {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl MinitaurKind {
+    /// The family with its config schema.
+    pub fn new() -> Self {
+        use ConfigKey as K;
+        Self {
+            schema: ConfigSchema {
+                env: ID,
+                keys: vec![
+                    K::choice(
+                        "controller",
+                        "pmtg: TG + residual, TG phase observed; reactive: no TG (vanilla)",
+                        "pmtg",
+                        &["pmtg", "reactive"],
+                    ),
+                    K::choice("gait", "TG leg phases", "walk", &["walk", "trot", "bound", "pace", "pronk"]),
+                    K::number("v_max", "top of the target speed profile (m/s)", 0.4, 0.05, 2.0),
+                    K::number(
+                        "sigma_ratio",
+                        "reward width sigma as a fraction of v_max (the paper: 1.0; its '20% of top speed' remark fits 0.2)",
+                        1.0,
+                        0.01,
+                        10.0,
+                    ),
+                    K::number("episode_seconds", "episode length (s); truncated there", 25.0, 0.05, 600.0),
+                    K::number("ramp_up_start", "target speed leaves 0 at this fraction of the episode", 0.08, 0.0, 1.0),
+                    K::number("ramp_up_end", "target speed reaches v_max at this fraction", 0.32, 0.0, 1.0),
+                    K::number("ramp_down_start", "target speed leaves v_max at this fraction", 0.68, 0.0, 1.0),
+                    K::number("ramp_down_end", "target speed is back at 0 at this fraction", 0.92, 0.0, 1.0),
+                    K::flag("pushes", "random pushes on the chassis", true),
+                    K::integer("push_count", "pushes per episode", 4, 0, 100),
+                    K::number("push_vertical_max", "largest vertical push component (N)", 60.0, 0.0, 1e4),
+                    K::number("push_horizontal_max", "largest horizontal push component (N)", 10.0, 0.0, 1e4),
+                    K::number("push_duration_min", "shortest push (s)", 0.05, 0.002, 5.0),
+                    K::number("push_duration_max", "longest push (s)", 0.2, 0.002, 5.0),
+                    K::number("physics_dt", "physics step (s), at most 2 ms", 0.002, 0.0002, 0.002),
+                    K::number("control_dt", "control period (s), a multiple of physics_dt", 0.01, 0.001, 0.1),
+                    K::integer("solver_iterations", "rapier solver iterations per physics step", 4, 1, 64),
+                    K::integer(
+                        "solver_pgs_iterations",
+                        "rapier internal PGS iterations per solver iteration",
+                        2,
+                        1,
+                        16,
+                    ),
+                    K::number("friction", "friction coefficient of feet and ground", 1.0, 0.05, 3.0),
+                    K::flag(
+                        "self_collision",
+                        "robot links collide with each other (chassis, side rails, upper and lower links), as the reference loads the robot",
+                        true,
+                    ),
+                    K::choice(
+                        "self_collision_pairs",
+                        "with self_collision: all (every pair but parent and child, as the reference) or rails (only the side rails and the upper links)",
+                        "all",
+                        &["all", "rails"],
+                    ),
+                    K::choice(
+                        "foot_shape",
+                        "lower-link collision shape: box (the reference's 0.01 m boxes) or capsule (7.5 mm, the pre-suite model)",
+                        "box",
+                        &["box", "capsule"],
+                    ),
+                    K::choice(
+                        "chain_layout",
+                        "which chain of a leg runs inboard: reference (the forward-pointing one) or mirrored (the pre-suite model)",
+                        "reference",
+                        &["reference", "mirrored"],
+                    ),
+                    K::flag(
+                        "rotor_inertia_quirk",
+                        "the front-left R rotor has PyBullet's 1.67e-7 kg m^2 inertia (it has no collision shape there)",
+                        true,
+                    ),
+                    K::choice(
+                        "friction_model",
+                        "rapier friction: coulomb (per contact point, as the reference) or simplified (per manifold plus a twist constraint, the pre-suite model)",
+                        "coulomb",
+                        &["coulomb", "simplified"],
+                    ),
+                    K::number(
+                        "ground_contact_frequency",
+                        "natural frequency of the soft foot-ground contact (Hz; rapier's static contact softness)",
+                        80.0,
+                        1.0,
+                        1000.0,
+                    ),
+                    K::number(
+                        "self_contact_frequency",
+                        "natural frequency of the soft contact between robot links (Hz; rapier's contact softness)",
+                        30.0,
+                        1.0,
+                        10000.0,
+                    ),
+                    K::number(
+                        "contact_prediction_distance",
+                        "rapier's contact prediction distance (m): colliders closer than this (or closing it within a step) are solved as speculative contacts; rapier's 0.02 let lower links push on the chassis across 12-19 mm gaps",
+                        0.002,
+                        0.0001,
+                        0.1,
+                    ),
+                    K::number(
+                        "ground_contact_damping_ratio",
+                        "damping ratio of the soft foot-ground contact",
+                        10.0,
+                        0.0,
+                        100.0,
+                    ),
+                    K::number("mass_scale", "every body's mass and inertia times this", 1.0, 0.5, 2.0),
+                    K::number("motor_strength", "every motor's torque times this", 1.0, 0.3, 2.0),
+                    K::number("kp", "motor PD proportional gain (PWM per rad)", 1.0, 0.0, 10.0),
+                    K::number("kd", "motor PD derivative gain (PWM s per rad)", 0.02, 0.0, 1.0),
+                    K::number(
+                        "imu_noise",
+                        "std of Gaussian noise on roll, pitch (rad) and their rates (rad/s)",
+                        0.0,
+                        0.0,
+                        1.0,
+                    ),
+                    K::number("latency", "age of the IMU reading the policy sees (s)", 0.0, 0.0, 0.1),
+                    K::number("fall_height", "fallen when the chassis is below this height (m)", 0.10, 0.0, 0.3),
+                    K::number("residual_limit", "bound of the PMTG residuals (rad)", 0.3, 0.0, 1.5),
+                    K::number(
+                        "tg_nominal_frequency",
+                        "TG frequency f0 (Hz) when the policy's tg_frequency_delta is 0",
+                        2.690551,
+                        0.0,
+                        f64::from(TG_FREQUENCY_MAX),
+                    ),
+                    K::number(
+                        "tg_nominal_amplitude",
+                        "TG swing amplitude alpha0 (rad) when tg_amplitude_delta is 0",
+                        0.325257,
+                        0.0,
+                        f64::from(TG_AMPLITUDE_MAX),
+                    ),
+                    K::number(
+                        "tg_nominal_height",
+                        "TG walking height h0 (rad of extension) when tg_height_delta is 0",
+                        -0.070604,
+                        f64::from(TG_HEIGHT_RANGE.0),
+                        f64::from(TG_HEIGHT_RANGE.1),
+                    ),
+                    K::number("tg_swing_center", "TG constant C_s (rad)", -0.044927, -1.0, 1.0),
+                    K::number(
+                        "tg_extension_amplitude",
+                        "TG constant A_e (rad): leg shortening in swing",
+                        0.27403,
+                        0.0,
+                        1.0,
+                    ),
+                    K::number("tg_extension_difference", "TG constant theta (rad)", -0.08746, -0.5, 0.5),
+                    K::number(
+                        "tg_swing_fraction",
+                        "TG constant beta: fraction of a cycle in swing",
+                        0.166293,
+                        0.05,
+                        0.95,
+                    ),
+                    K::number(
+                        "settle_seconds",
+                        "standing time before an episode starts (s, not part of the episode)",
+                        0.5,
+                        0.0,
+                        5.0,
+                    ),
+                    K::number("randomize_friction", RANDOMIZE_DOC, 0.0, 0.0, 3.0),
+                    K::number("randomize_mass_scale", RANDOMIZE_DOC, 0.0, 0.0, 1.5),
+                    K::number("randomize_motor_strength", RANDOMIZE_DOC, 0.0, 0.0, 1.7),
+                    K::number("randomize_latency", RANDOMIZE_DOC, 0.0, 0.0, 0.1),
+                    K::number("randomize_imu_noise", RANDOMIZE_DOC, 0.0, 0.0, 1.0),
+                    K::number("randomize_ground_contact_frequency", RANDOMIZE_DOC, 0.0, 0.0, 999.0),
+                    K::number("randomize_self_contact_frequency", RANDOMIZE_DOC, 0.0, 0.0, 9999.0),
+                    K::integer(
+                        "debug_blowup_at_step",
+                        "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",
+                        0,
+                        0,
+                        1_000_000,
+                    ),
+                    K::flag(
+                        "info_body_poses",
+                        "add every body's pose (pose_<body>_<px|py|pz|qx|qy|qz|qw>) to info",
+                        false,
+                    ),
+                ],
+            },
+        }
+    }
+}
+
+impl EnvKind for MinitaurKind {
+    fn id(&self) -> &'static str {
+        ID
+    }
+    fn description(&self) -> &'static str {
+        "The Minitaur quadruped (rapier3d) tracking a forward-speed profile, as in the PMTG paper: \
+         a linear or MLP policy modulates a leg trajectory generator (pmtg) or drives the legs directly (reactive)."
+    }
+    fn schema(&self) -> &ConfigSchema {
+        &self.schema
+    }
+    fn make(&self, config: &Config) -> Result<Box<dyn Env>, EnvError> {
+        Ok(Box::new(Minitaur::new(config)?))
+    }
+    fn spec(&self, config: &Config) -> Result<EnvSpec, EnvError> {
+        Minitaur::spec_of(config)
+    }
+    fn step_cost_hint(&self) -> std::time::Duration {
+        // About 0.2 ms per control step here; well above the inline budget.
+        std::time::Duration::from_micros(200)
+    }
+}
