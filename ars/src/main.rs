@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 use pmtg_ars::backend::{Backend, InProcess, Remote};
 use pmtg_ars::policy::{Output, PolicyFile, write_atomic};
 use pmtg_ars::trainer::{Eval, Hyper, TrainState};
+use pmtg_core::config::parse_overrides;
 use pmtg_core::{Overrides, Value};
 
 #[derive(Debug, Parser)]
@@ -182,26 +183,6 @@ fn parse_output(s: &str) -> Result<Output, String> {
     }
 }
 
-fn parse_value(s: &str) -> Value {
-    match s {
-        "true" => Value::Flag(true),
-        "false" => Value::Flag(false),
-        _ => s
-            .parse::<i64>()
-            .map(Value::Integer)
-            .or_else(|_| s.parse::<f64>().map(Value::Number))
-            .unwrap_or(Value::Text(s.to_owned())),
-    }
-}
-
-fn parse_overrides(pairs: &[String], into: &mut Overrides) -> Result<(), String> {
-    for p in pairs {
-        let (k, v) = p.split_once('=').ok_or_else(|| format!("--config {p:?}: expected KEY=VALUE"))?;
-        into.insert(k.trim().to_owned(), parse_value(v.trim()));
-    }
-    Ok(())
-}
-
 #[derive(Debug, Default, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FileConfig {
@@ -241,28 +222,6 @@ fn fmt_eval(e: &Eval) -> String {
     format!("eval return {:.2} over {} steps{}{err}", e.ret, e.steps, if e.fell { " (fell)" } else { "" })
 }
 
-fn save(out: &Path, state: &TrainState) -> Result<(), String> {
-    let n = state.inputs;
-    let policy = PolicyFile {
-        env: state.env.clone(),
-        config: state.config.clone(),
-        weights: state.weights.chunks(n).map(|r| r.to_vec()).collect(),
-        obs_mean: state.stats.mean.clone(),
-        obs_std: state.stats.std(),
-        output: state.hyper.output,
-    };
-    policy.save(&out.join("policy.json"))?;
-    // The policy of the best evaluation so far (the first, on ties).
-    if let Some((last, earlier)) = state.curve.split_last()
-        && earlier.iter().all(|r| r.eval.ret < last.eval.ret)
-    {
-        policy.save(&out.join("best-policy.json"))?;
-    }
-    write_atomic(&out.join("curve.csv"), state.curve_csv().as_bytes())?;
-    let s = serde_json::to_string(state).map_err(|e| e.to_string())?;
-    write_atomic(&out.join("state.json"), s.as_bytes())
-}
-
 fn train(a: TrainArgs) -> Result<(), String> {
     std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
     let state_path = a.out.join("state.json");
@@ -288,7 +247,7 @@ fn train(a: TrainArgs) -> Result<(), String> {
         set!(directions, top, step_size, noise, seed, max_rollouts, output);
         hyper.validate()?;
         let mut overrides: Overrides = file.env.unwrap_or_default();
-        parse_overrides(&a.config, &mut overrides)?;
+        parse_overrides(&a.config, "--config", &mut overrides)?;
         if let Some(spec) = &a.randomize {
             overrides.extend(pmtg_envs::minitaur::env::randomize_overrides(spec)?);
         }
@@ -328,7 +287,7 @@ fn train(a: TrainArgs) -> Result<(), String> {
         if let Some(last) = state.curve.last_mut() {
             last.wall_seconds = row.wall_seconds;
         }
-        save(&a.out, &state)?;
+        state.save(&a.out)?;
         done_here += 1;
         let best = state.curve.iter().map(|r| r.eval.ret).fold(f64::NEG_INFINITY, f64::max);
         let msg =
@@ -364,7 +323,7 @@ fn eval(a: EvalArgs) -> Result<(), String> {
         overrides.insert("pushes".into(), Value::Flag(on));
     }
     // Body poses for the animation (info only: the policy's specs do not change).
-    parse_overrides(&a.config, &mut overrides)?;
+    parse_overrides(&a.config, "--config", &mut overrides)?;
     let animate = p.env == "minitaur" && !a.summary_only;
     if animate {
         overrides.insert("info_body_poses".into(), Value::Flag(true));
@@ -439,7 +398,7 @@ fn optimize_tg(a: OptimizeTgArgs) -> Result<(), String> {
         Some(p) => read_file_config(p)?.env.unwrap_or_default(),
         None => Overrides::new(),
     };
-    parse_overrides(&a.config, &mut base)?;
+    parse_overrides(&a.config, "--config", &mut base)?;
     base.entry("episode_seconds".into()).or_insert(Value::Number(a.episode_seconds));
     for k in &a.fix {
         if !DIMS.iter().any(|d| d.key == k) {

@@ -272,3 +272,30 @@ impl TrainState {
         s
     }
 }
+
+impl TrainState {
+    /// Writes the run folder: `policy.json` (the latest policy),
+    /// `best-policy.json` (the best evaluation's, the first on ties),
+    /// `curve.csv` and `state.json`, each atomically.
+    pub fn save(&self, out: &std::path::Path) -> Result<(), String> {
+        use crate::policy::{PolicyFile, write_atomic};
+        let n = self.inputs;
+        let policy = PolicyFile {
+            env: self.env.clone(),
+            config: self.config.clone(),
+            weights: self.weights.chunks(n).map(|r| r.to_vec()).collect(),
+            obs_mean: self.stats.mean.clone(),
+            obs_std: self.stats.std(),
+            output: self.hyper.output,
+        };
+        policy.save(&out.join("policy.json"))?;
+        if let Some((last, earlier)) = self.curve.split_last()
+            && earlier.iter().all(|r| r.eval.ret < last.eval.ret)
+        {
+            policy.save(&out.join("best-policy.json"))?;
+        }
+        write_atomic(&out.join("curve.csv"), self.curve_csv().as_bytes())?;
+        let s = serde_json::to_string(self).map_err(|e| e.to_string())?;
+        write_atomic(&out.join("state.json"), s.as_bytes())
+    }
+}

@@ -22,6 +22,21 @@ pub enum Value {
 }
 
 impl Value {
+    /// A value typed on a command line (`--config KEY=VALUE`): `true` /
+    /// `false` a flag, then a whole number, then a real number, else text.
+    /// The schema converts an integer where a number is expected.
+    pub fn parse_cli(s: &str) -> Self {
+        match s {
+            "true" => Value::Flag(true),
+            "false" => Value::Flag(false),
+            _ => s
+                .parse::<i64>()
+                .map(Value::Integer)
+                .or_else(|_| s.parse::<f64>().map(Value::Number))
+                .unwrap_or_else(|_| Value::Text(s.to_owned())),
+        }
+    }
+
     fn describe(&self) -> String {
         match self {
             Value::Number(v) => format!("number {v}"),
@@ -34,6 +49,16 @@ impl Value {
 
 /// Client-given overrides, by key.
 pub type Overrides = BTreeMap<String, Value>;
+
+/// Adds command-line `KEY=VALUE` pairs to `into` (later pairs win); `flag`
+/// names the option in the error, e.g. `--config`.
+pub fn parse_overrides(pairs: &[String], flag: &str, into: &mut Overrides) -> Result<(), String> {
+    for p in pairs {
+        let (k, v) = p.split_once('=').ok_or_else(|| format!("{flag} {p:?}: expected KEY=VALUE"))?;
+        into.insert(k.trim().to_owned(), Value::parse_cli(v.trim()));
+    }
+    Ok(())
+}
 
 /// The type, default and bounds of one key.
 #[derive(Debug, Clone, PartialEq)]
@@ -222,6 +247,19 @@ impl Config {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn command_line_values_and_pairs() {
+        assert_eq!(Value::parse_cli("true"), Value::Flag(true));
+        assert_eq!(Value::parse_cli("3"), Value::Integer(3));
+        assert_eq!(Value::parse_cli("0.25"), Value::Number(0.25));
+        assert_eq!(Value::parse_cli("bound"), Value::Text("bound".into()));
+        let mut o = Overrides::new();
+        parse_overrides(&["v_max = 0.8".into(), "gait=bound".into()], "--config", &mut o).unwrap();
+        assert_eq!(o["v_max"], Value::Number(0.8));
+        let err = parse_overrides(&["v_max".into()], "--set", &mut o).unwrap_err();
+        assert!(err.contains("--set") && err.contains("KEY=VALUE"), "{err}");
+    }
 
     fn schema() -> ConfigSchema {
         ConfigSchema {

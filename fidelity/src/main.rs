@@ -113,10 +113,7 @@ fn resolve(args: &ConfigArgs, extra: &[(&str, Value)]) -> Result<Config, String>
     for (k, v) in extra {
         o.insert((*k).to_owned(), v.clone());
     }
-    for kv in &args.set {
-        let (k, v) = kv.split_once('=').ok_or_else(|| format!("--set {kv}: expected KEY=VALUE"))?;
-        o.insert(k.to_owned(), parse_value(v));
-    }
+    pmtg_core::config::parse_overrides(&args.set, "--set", &mut o)?;
     MinitaurKind::new().schema().resolve(&o).map_err(|e| e.to_string())
 }
 
@@ -128,18 +125,6 @@ fn toml_value(key: &str, v: &toml::Value) -> Result<Value, String> {
         toml::Value::String(s) => Value::Text(s.clone()),
         other => return Err(format!("config {key}: unsupported TOML value {other}")),
     })
-}
-
-fn parse_value(v: &str) -> Value {
-    if let Ok(i) = v.parse::<i64>() {
-        Value::Integer(i)
-    } else if let Ok(f) = v.parse::<f64>() {
-        Value::Number(f)
-    } else if let Ok(b) = v.parse::<bool>() {
-        Value::Flag(b)
-    } else {
-        Value::Text(v.to_owned())
-    }
 }
 
 fn motor_step(c: &Config, motors: &[usize], delta: f64, held: bool, before: f64, seconds: f64) -> Result<Json, String> {
