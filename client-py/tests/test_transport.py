@@ -57,3 +57,13 @@ def test_both_transports_give_identical_trajectories(target):
         env.close()
         conn.close()
     assert traces[0].tobytes() == traces[1].tobytes()
+
+
+def test_importing_the_client_leaves_the_environment_alone():
+    import subprocess
+    import sys
+    code = ("import os; before = dict(os.environ); import pmtg_client; "
+            "assert dict(os.environ) == before, set(os.environ.items()) ^ set(before.items())")
+    env = {k: v for k, v in os.environ.items() if k != "GRPC_EXPERIMENTS"}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr

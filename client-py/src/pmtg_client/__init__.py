@@ -7,15 +7,7 @@
 """
 from __future__ import annotations
 
-import os
-
-# grpcio's EventEngine client path costs this client ~70 us of CPU per call
-# more than the classic one (measured with client-py/bench/bench_client.py:
-# about 3,300 vs 5,000 unary calls/s). The flag only takes effect when set
-# before grpc initialises; a GRPC_EXPERIMENTS the user set is kept as it is.
-os.environ.setdefault("GRPC_EXPERIMENTS", "-event_engine_client")
-
-from typing import Any  # noqa: E402
+from typing import Any
 
 from . import errors
 from .connection import DEFAULT_TARGET, PROTOCOL_VERSION, Connection, EnvInfo, EnvSpec, Session, StepResult

@@ -205,6 +205,20 @@ def _native_module():
     return _native
 
 
+def _prefer_classic_grpc_client() -> None:
+    """Sets GRPC_EXPERIMENTS=-event_engine_client unless the user set it.
+
+    grpcio's EventEngine client path costs this client ~70 us of CPU per call
+    more than the classic one (measured with client-py/bench/bench_client.py:
+    about 3,300 vs 5,000 unary calls/s). grpc reads the flag when it
+    initialises, at the process's first channel (not at `import grpc`), so it
+    is set here, where the grpcio transport makes its channel; importing
+    pmtg_client leaves the environment alone. A process that made a grpc
+    channel before keeps the engine it started with.
+    """
+    os.environ.setdefault("GRPC_EXPERIMENTS", "-event_engine_client")
+
+
 class _GrpcioTransport:
     """Unary calls through grpcio and the generated stubs."""
 
@@ -214,6 +228,7 @@ class _GrpcioTransport:
                  tls_ca_pem: bytes | None = None, tls_domain: str | None = None):
         self.target, self.timeout = target, timeout
         self._metadata = (("authorization", f"Bearer {token}"),) if token else None
+        _prefer_classic_grpc_client()
         options = [("grpc.enable_http_proxy", 0), ("grpc.max_receive_message_length", 64 * 1024 * 1024)]
         if tls_ca_pem is not None:
             if tls_domain:
