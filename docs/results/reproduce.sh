@@ -19,12 +19,14 @@ if [ "$what" = tg ] || [ "$what" = all ]; then
 fi
 
 if [ "$what" = ars ] || [ "$what" = all ]; then
-  # ARS, 8 directions, 1,000-rollout budget, on the matched model (session 3).
-  # The slow walk from the re-optimised walk TG, and from session 2's (the env default).
-  for s in 1 2 3; do $A train --seed $s --config-file docs/results/tg-walk/tg.toml --out runs/walk-pmtg-seed$s; done
-  for s in 1 2; do $A train --seed $s --out runs/walk-pmtg-s2tg-seed$s; done
-  for s in 1 2 3; do $A train --seed $s --config controller=reactive --out runs/walk-vanilla-seed$s; done
+  # ARS, 8 directions, 1,000-rollout budget, on session 4's model (contact_prediction_distance 2 mm).
+  # The slow walk from the env default TG (session 2's walk TG), 3 seeds; the same with domain
+  # randomisation, 3 seeds; the fast walk from session 3's fast TG; vanilla ARS.
+  R_SPEC="friction=0.7:1.3,mass_scale=0.85:1.15,motor_strength=0.8:1.2,latency=0:0.02,imu_noise=0:0.02,ground_contact_frequency=50:110,self_contact_frequency=20:240"
+  for s in 1 2 3; do $A train --seed $s --randomize "$R_SPEC" --out runs/walk-pmtg-rand-seed$s; done
+  for s in 1 2 3; do $A train --seed $s --out runs/walk-pmtg-seed$s; done
   $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --out runs/fast-pmtg-seed1
+  for s in 1 2 3; do $A train --seed $s --config controller=reactive --out runs/walk-vanilla-seed$s; done
   $A train --seed 1 --config-file docs/results/tg-bound/tg.toml --out runs/bound-pmtg-seed1
 fi
 

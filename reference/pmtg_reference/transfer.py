@@ -29,10 +29,17 @@ RANDOMIZABLE = ("friction", "mass_scale", "motor_strength", "latency", "imu_nois
 
 REPO = Path(__file__).resolve().parents[2]
 POLICIES = [
-    ("slow walk, PMTG", "docs/results/minitaur-walk-pmtg.policy.json", 0.08),
-    ("slow walk, vanilla", "docs/results/minitaur-walk-vanilla.policy.json", 0.08),
-    ("fast walk, PMTG", "docs/results/minitaur-fast-pmtg.policy.json", 0.16),
-    ("bound, PMTG", "docs/results/minitaur-bound-pmtg.policy.json", 0.08),
+    # Session 4's runs (each the run's best-evaluation policy, docs/results/collect.sh).
+    ("slow walk, PMTG, seed 1", "docs/results/minitaur-walk-pmtg-seed1.best-policy.json", 0.08),
+    ("slow walk, PMTG, seed 2", "docs/results/minitaur-walk-pmtg-seed2.best-policy.json", 0.08),
+    ("slow walk, PMTG, seed 3", "docs/results/minitaur-walk-pmtg-seed3.best-policy.json", 0.08),
+    ("slow walk, PMTG, randomised, seed 1", "docs/results/minitaur-walk-pmtg-rand-seed1.best-policy.json", 0.08),
+    ("slow walk, PMTG, randomised, seed 2", "docs/results/minitaur-walk-pmtg-rand-seed2.best-policy.json", 0.08),
+    ("slow walk, PMTG, randomised, seed 3", "docs/results/minitaur-walk-pmtg-rand-seed3.best-policy.json", 0.08),
+    ("slow walk, vanilla, seed 1", "docs/results/minitaur-walk-vanilla-seed1.best-policy.json", 0.08),
+    ("fast walk, PMTG, seed 1", "docs/results/minitaur-fast-pmtg-seed1.best-policy.json", 0.16),
+    # Not re-run in session 4: session 3's bound.
+    ("bound, PMTG (session 3)", "docs/results/session3/minitaur-bound-pmtg.policy.json", 0.08),
 ]
 
 
@@ -98,6 +105,9 @@ def main(argv=None) -> int:
     tmp = tempfile.TemporaryDirectory()
     for name, path, bar in policies:
         p = (REPO / path) if not Path(path).is_absolute() else Path(path)
+        if not p.exists():
+            print(f"skipped {name}: {path} does not exist", file=sys.stderr)
+            continue
         if not a.as_trained:
             p = nominal(p, Path(tmp.name))
         h = [here(p, s, a.config) for s in seeds]
