@@ -53,7 +53,6 @@ pub trait Backend {
 #[derive(Debug)]
 pub struct InProcess {
     kind: Arc<dyn EnvKind>,
-    overrides: Overrides,
     config: Config,
     spec: EnvSpec,
 }
@@ -64,12 +63,12 @@ impl InProcess {
         let catalog = pmtg_envs::catalog();
         let kind = catalog.get(env_id).map_err(|e| e.to_string())?.clone();
         let (config, spec) = pmtg_core::env::describe(kind.as_ref(), overrides).map_err(|e| e.to_string())?;
-        Ok(Self { kind, overrides: overrides.clone(), config, spec })
+        Ok(Self { kind, config, spec })
     }
 
     fn rollout(&self, job: &Job, policy: &LinearPolicy) -> Result<RolloutResult, String> {
         let mut session =
-            Session::new("ars", self.kind.as_ref(), &self.overrides, vec![job.seed], AutoresetMode::NextStep)
+            Session::new("ars", self.kind.as_ref(), self.config.values(), vec![job.seed], AutoresetMode::NextStep)
                 .map_err(|e| e.to_string())?;
         let mut stats = RunningStats::new(self.spec.observation.dim());
         let mut episodes = run_episodes(&mut session, &self.spec, &[job.seed], &[job.record], |_, obs, action| {

@@ -271,9 +271,7 @@ impl TrainState {
         }
         s
     }
-}
 
-impl TrainState {
     /// Writes the run folder: `policy.json` (the latest policy),
     /// `best-policy.json` (the best evaluation's, the first on ties),
     /// `curve.csv` and `state.json`, each atomically.

@@ -1,6 +1,6 @@
 //! The one rollout loop: a batch of episodes, one per seed, stepped in
 //! lockstep until each has ended, wherever the envs live (an in-process
-//! [`Session`] here, a remote session in `pmtg-proto`). ARS training and
+//! [`Session`] here; `pmtg-ars` drives a remote session through it). ARS training and
 //! evaluation, the TG search and the remote backend all run it, so an
 //! episode means the same thing everywhere.
 

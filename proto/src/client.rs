@@ -114,7 +114,7 @@ pub fn raw_client(channel: Channel, opts: &ClientOptions) -> Result<RawClient, S
 }
 
 use crate::codec::{
-    autoreset_to_proto, decode_f32, encode_f32, overrides_from_proto, seed_fields, spec_from_proto, value_to_proto,
+    autoreset_to_proto, config_to_proto, decode_f32, encode_f32, overrides_from_proto, seed_fields, spec_from_proto,
 };
 use crate::proto::{self, env_service_client::EnvServiceClient};
 
@@ -133,7 +133,7 @@ pub fn create_request(
     let (seed, seeds) = seed_fields(seeds);
     proto::CreateSessionRequest {
         env_id: env_id.to_owned(),
-        config: overrides.iter().map(|(k, v)| (k.clone(), value_to_proto(v))).collect(),
+        config: config_to_proto(overrides),
         num_envs: num_envs as u32,
         seed,
         seeds,
@@ -202,10 +202,7 @@ impl Client {
     /// The resolved config (defaults filled in) and specs of `env_id` under
     /// `overrides`, as the server resolves them (`DescribeEnv`).
     pub async fn describe(&self, env_id: &str, overrides: &Overrides) -> Result<(Config, EnvSpec), Status> {
-        let req = proto::DescribeEnvRequest {
-            env_id: env_id.to_owned(),
-            config: overrides.iter().map(|(k, v)| (k.clone(), value_to_proto(v))).collect(),
-        };
+        let req = proto::DescribeEnvRequest { env_id: env_id.to_owned(), config: config_to_proto(overrides) };
         let r = self.inner.clone().describe_env(req).await?.into_inner();
         let spec = r.spec.as_ref().and_then(spec_from_proto).ok_or_else(|| Status::data_loss("describe: no spec"))?;
         let values = overrides_from_proto(r.config).map_err(|e| Status::data_loss(format!("describe: {e}")))?;

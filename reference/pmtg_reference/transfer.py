@@ -23,9 +23,6 @@ from pathlib import Path
 
 from . import mirror, ours
 
-# pmtg_core::minitaur::env::RANDOMIZABLE.
-RANDOMIZABLE = ("friction", "mass_scale", "motor_strength", "latency", "imu_noise", "ground_contact_frequency",
-                "self_contact_frequency")
 
 REPO = Path(__file__).resolve().parents[2]
 POLICIES = [
@@ -68,7 +65,7 @@ def nominal(policy: Path, out_dir: Path) -> Path:
     the env's default. The policy file itself when nothing is randomised."""
     p = json.loads(policy.read_text())
     c = p["config"]
-    randomised = [k for k in RANDOMIZABLE if float(c.get(f"randomize_{k}", 0.0)) > 0.0]
+    randomised = [k.removeprefix("randomize_") for k, v in c.items() if k.startswith("randomize_") and float(v) > 0.0]
     if not randomised:
         return policy
     for k in randomised:

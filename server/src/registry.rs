@@ -13,7 +13,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use pmtg_core::{AutoresetMode, Catalog, EnvError, Overrides, SeedSpec, Session};
+use pmtg_core::{Catalog, EnvError, Session};
+use pmtg_proto::codec::CreateRequest;
 
 use crate::error::ServerError;
 use tokio::task::JoinHandle;
@@ -114,16 +115,6 @@ pub struct Registry {
     shutdown: tokio::sync::watch::Sender<bool>,
 }
 
-/// What a create call needs.
-#[derive(Debug)]
-pub(crate) struct CreateArgs {
-    pub(crate) env_id: String,
-    pub(crate) overrides: Overrides,
-    pub(crate) num_envs: usize,
-    pub(crate) seeds: SeedSpec,
-    pub(crate) mode: AutoresetMode,
-}
-
 impl Registry {
     /// An empty table.
     pub fn new(catalog: Catalog, limits: Limits) -> Self {
@@ -178,7 +169,7 @@ impl Registry {
     /// Builds and registers a session (the env construction runs on the blocking pool).
     pub(crate) async fn create(
         &self,
-        args: CreateArgs,
+        args: CreateRequest,
     ) -> Result<(String, Arc<tokio::sync::Mutex<Session>>), ServerError> {
         if self.shutting_down.load(Ordering::SeqCst) {
             return Err(ServerError::ShuttingDown);

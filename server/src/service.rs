@@ -9,7 +9,7 @@ use tonic::{Request, Response, Status, Streaming};
 
 use crate::PROTOCOL_VERSION;
 use crate::error::ServerError;
-use crate::registry::{CallKind, CreateArgs, Registry};
+use crate::registry::{CallKind, Registry};
 use pmtg_core::EnvError;
 use pmtg_proto::codec::{
     autoreset_to_proto, config_to_proto, decode_actions, decode_create, decode_reset, encode_f32, key_to_proto,
@@ -74,10 +74,7 @@ impl EnvServiceImpl {
                 server: PROTOCOL_VERSION.to_owned(),
             });
         }
-        let r = decode_create(req)?;
-        let args =
-            CreateArgs { env_id: r.env_id, overrides: r.overrides, num_envs: r.num_envs, seeds: r.seeds, mode: r.mode };
-        let (id, session) = self.registry.create(args).await?;
+        let (id, session) = self.registry.create(decode_create(req)?).await?;
         let s = session.lock().await;
         let resp = proto::CreateSessionResponse {
             session_id: id.clone(),

@@ -515,26 +515,16 @@ impl Robot {
         for (a, b, c1, pair) in self.robot_contact_pairs() {
             let f = f64::from(pair.total_impulse_magnitude()) / self.config.physics_dt;
             if f > 0.0 {
+                let pushing =
+                    || pair.solver_manifolds().iter().flat_map(|m| m.points.iter()).filter(|p| p.data.impulse > 0.0);
                 // Where: the first pushing point, in the chassis frame.
-                let at = pair
-                    .solver_manifolds()
-                    .iter()
-                    .flat_map(|m| {
-                        m.points
-                            .iter()
-                            .find(|p| p.data.impulse > 0.0)
-                            .map(|p| c1.position().transform_point(p.local_p1))
-                    })
-                    .next()
-                    .map(|w| self.body(self.chassis).position().inverse_transform_point(w));
-                let at = at.map_or([f64::NAN; 3], |p| [p.x, p.y, p.z].map(f64::from));
-                let gap = pair
-                    .solver_manifolds()
-                    .iter()
-                    .flat_map(|m| m.points.iter())
-                    .filter(|p| p.data.impulse > 0.0)
-                    .map(|p| f64::from(p.dist))
-                    .fold(f64::INFINITY, f64::min);
+                let at = pushing().next().map(|p| {
+                    let w = c1.position().transform_point(p.local_p1);
+                    let p = self.body(self.chassis).position().inverse_transform_point(w);
+                    [p.x, p.y, p.z].map(f64::from)
+                });
+                let at = at.unwrap_or([f64::NAN; 3]);
+                let gap = pushing().map(|p| f64::from(p.dist)).fold(f64::INFINITY, f64::min);
                 out.push((names[a].clone(), names[b].clone(), f, at, gap));
             }
         }
