@@ -5,7 +5,14 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 fail=0
-deps() { cargo tree --locked -e normal --prefix none -p "$1" | awk '{print $1}' | sort -u; }
+deps() {
+  # fuzz/ is its own workspace (cargo-fuzz builds it with its own flags).
+  if [ "$1" = pmtg-fuzz ]; then
+    cargo tree --locked --manifest-path fuzz/Cargo.toml -e normal --prefix none | awk '{print $1}' | sort -u
+  else
+    cargo tree --locked -e normal --prefix none -p "$1" | awk '{print $1}' | sort -u
+  fi
+}
 forbid() {
   local crate=$1; shift
   local have; have=$(deps "$crate")
@@ -22,5 +29,6 @@ forbid pmtg-proto rapier3d pmtg-envs pmtg-server
 forbid pmtg-client-native rapier3d pmtg-envs pmtg-server
 forbid pmtg-ars pmtg-server
 forbid pmtg-fidelity tonic pmtg-server
-[ "$fail" = 0 ] && echo "layering: ok (core and envs link no transport; clients link no server and no rapier3d)"
+forbid pmtg-fuzz pmtg-server
+[ "$fail" = 0 ] && echo "layering: ok (core and envs link no transport; clients and the fuzz target link no server; clients no rapier3d)"
 exit "$fail"

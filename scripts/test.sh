@@ -67,14 +67,16 @@ if [ "${PMTG_SKIP_REFERENCE:-0}" != "1" ]; then
 fi
 
 # Stable-Baselines3 (torch) lives in its own venv so that the client's own
-# tests above prove they need no torch. PMTG_SKIP_SB3=1 skips this part.
+# tests above prove they need no torch: the client's SB3 adapter and the PPO
+# experiments' package (training/, pmtg-train). PMTG_SKIP_SB3=1 skips this part.
 if [ "${PMTG_SKIP_SB3:-0}" != "1" ]; then
-  step "python venv with the train extra (stable-baselines3, torch)"
+  step "python venv with stable-baselines3 (torch) and the PPO package"
   if [ ! -x .venv-train/bin/python ]; then
     "$PY" -m venv .venv-train
   fi
   .venv-train/bin/python -m pip install --quiet --upgrade pip
-  .venv-train/bin/python -m pip install --quiet "./client-py[train,test]"
-  step "pytest (client-py, SB3 adapter)"
+  .venv-train/bin/python -m pip install --quiet "./client-py[sb3,test]" "./training[test]"
+  step "pytest (client-py SB3 adapter, training/)"
   (cd client-py && ../.venv-train/bin/python -m pytest -q -p no:cacheprovider tests/test_sb3.py)
+  (cd training && ../.venv-train/bin/python -m pytest -q -p no:cacheprovider tests)
 fi

@@ -4,9 +4,9 @@
 
 use std::sync::Arc;
 
-use pmtg_core::rollout::{BatchEnv, Episode, run_episodes};
-use pmtg_core::{AutoresetMode, Config, EnvKind, EnvSpec, Overrides, ResetOutput, SeedSpec, Session, StepOutput};
-use pmtg_proto::client::{Client, RemoteSession};
+use pmtg_core::rollout::{Episode, run_episodes};
+use pmtg_core::{AutoresetMode, Config, EnvKind, EnvSpec, Overrides, SeedSpec, Session};
+use pmtg_proto::client::{Blocking, Client, RemoteSession};
 use rayon::prelude::*;
 
 use crate::normalizer::RunningStats;
@@ -227,22 +227,5 @@ impl Backend for Remote {
             }
         }
         all.into_iter().map(|r| r.ok_or_else(|| "a rollout returned no result".to_owned())).collect()
-    }
-}
-
-/// A remote session driven from a plain thread.
-struct Blocking {
-    handle: tokio::runtime::Handle,
-    session: RemoteSession,
-}
-
-impl BatchEnv for Blocking {
-    fn reset_each(&mut self, seeds: &[u64]) -> Result<ResetOutput, String> {
-        self.handle
-            .block_on(self.session.reset(&SeedSpec::Each(seeds.to_vec()), None))
-            .map_err(|e| e.message().to_owned())
-    }
-    fn step_all(&mut self, actions: &[f32]) -> Result<StepOutput, String> {
-        self.handle.block_on(self.session.step(actions)).map_err(|e| e.message().to_owned())
     }
 }

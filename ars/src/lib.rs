@@ -7,6 +7,7 @@
 
 pub mod animate;
 pub mod backend;
+pub mod commands;
 pub mod normalizer;
 pub mod plot;
 pub mod policy;

@@ -45,9 +45,7 @@ def test_reactive_minitaur_and_a_batch(target):
 def test_domain_randomisation_draws_per_episode_from_the_seed(target):
     """`--randomize` specs (the PPO scripts' and pmtg-ars's syntax) reach the
     server as typed keys; each episode's values come from its seed."""
-    from pmtg_client.train import randomize_config
-
-    cfg = randomize_config("friction=0.6:1.2,motor_strength=0.8:1.2")
+    cfg = pmtg_client.randomize_config("friction=0.6:1.2,motor_strength=0.8:1.2")
     assert abs(cfg["friction"] - 0.9) < 1e-12 and abs(cfg["randomize_friction"] - 0.3) < 1e-12
     env = pmtg_client.make("minitaur", target=target, episode_seconds=0.05, pushes=False, **cfg)
     _, a = env.reset(seed=5)
@@ -59,7 +57,11 @@ def test_domain_randomisation_draws_per_episode_from_the_seed(target):
     env.close()
     import pytest
 
-    with pytest.raises(SystemExit, match="--randomize"):
-        randomize_config("mass=1:2")
+    with pytest.raises(ValueError, match="KEY=LOW:HIGH"):
+        pmtg_client.randomize_config("friction=1.2:0.6")
+    with pytest.raises(ValueError, match="'latency'"):
+        pmtg_client.randomize_config("latency")
+    with pytest.raises(pmtg_client.InvalidArgumentError, match="mass"):
+        pmtg_client.make("minitaur", target=target, **pmtg_client.randomize_config("mass=1:2"))
     with pytest.raises(pmtg_client.InvalidArgumentError, match="randomize_friction"):
         pmtg_client.make("minitaur", target=target, friction=0.1, randomize_friction=0.3)

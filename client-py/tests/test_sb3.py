@@ -1,5 +1,5 @@
 """The Stable-Baselines3 VecEnv adapter (runs only where stable-baselines3 is
-installed: the `train` extra; the client's own tests stay torch-free)."""
+installed: the `sb3` extra; the client's own tests stay torch-free)."""
 from __future__ import annotations
 
 import numpy as np
@@ -48,17 +48,3 @@ def test_ppo_trains_on_the_adapter(target):
     model.learn(total_timesteps=256)
     assert model.num_timesteps >= 256
     venv.close()
-
-
-def test_ppo_improves_on_the_figure_eight(target, tmp_path):
-    """The CI smoke run of the training module: PPO through a batched session
-    for a small budget beats the same network untrained (deterministic
-    evaluation on fixed seeds)."""
-    from pmtg_client.train import run_ppo
-
-    r = run_ppo("figure-eight", "pmtg", 0, 24_576, target, tmp_path / "run", num_envs=16, eval_episodes=2, quiet=True)
-    before = r["eval"]["untrained_policy"]["mean_return"]
-    after = r["eval"]["policy"]["mean_return"]
-    assert after > before + 50, (before, after)
-    assert (tmp_path / "run" / "curve.csv").read_text().startswith("env_steps,wall_seconds,mean_episode_return")
-    assert r["env_wait_share"] < 1.0

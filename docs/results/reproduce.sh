@@ -8,7 +8,7 @@ what=${1:-all}
 cargo build --release --locked -p pmtg-ars -p pmtg-server
 A=./target/release/pmtg-ars
 export PMTG_SERVER_BIN="$PWD/target/release/pmtg-server"
-PY=${PY:-.venv-train/bin/python}   # a venv with ./client-py[train]
+PY=${PY:-.venv-train/bin/python}   # a venv with ./client-py ./training
 
 if [ "$what" = tg ] || [ "$what" = all ]; then
   # Open-loop TG pre-optimisation, from the earlier hand-set TG.
@@ -31,8 +31,8 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
-  $PY -m pmtg_client.train figure-eight --steps 600000 --seeds 0,1,2 --out runs/ppo-figure-eight --quiet
-  $PY -m pmtg_client.train minitaur --steps 1000000 --seeds 0 --out runs/ppo-minitaur --quiet
+  $PY -m pmtg_train figure-eight --steps 600000 --seeds 0,1,2 --out runs/ppo-figure-eight --quiet
+  $PY -m pmtg_train minitaur --steps 1000000 --seeds 0 --out runs/ppo-minitaur --quiet
 fi
 
 if [ "$what" = figures ] || [ "$what" = all ]; then
@@ -51,9 +51,9 @@ if [ "$what" = figures ] || [ "$what" = all ]; then
   done
   cp runs/ppo-figure-eight/summary.md $R/ppo-figure-eight/summary.md
   cp runs/ppo-minitaur/summary.md $R/ppo-minitaur/summary.md
-  $PY -m pmtg_client.train plot runs/ppo-figure-eight --out $R/ppo-figure-eight-curves.png \
+  $PY -m pmtg_train plot runs/ppo-figure-eight --out $R/ppo-figure-eight-curves.png \
     --title "Figure-eight: PPO learning curves (median, min-max, 3 seeds)"
   $PY $R/stochastic_eval.py runs/ppo-minitaur $R/ppo-minitaur/stochastic-eval.json
-  $PY -m pmtg_client.train plot runs/ppo-minitaur --out $R/ppo-minitaur-curves.png \
+  $PY -m pmtg_train plot runs/ppo-minitaur --out $R/ppo-minitaur-curves.png \
     --title "Minitaur slow walk: PPO learning curves (seed 0)"
 fi

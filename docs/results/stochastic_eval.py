@@ -1,6 +1,6 @@
 """Evaluate saved Minitaur PPO models with the stochastic policy (as PPO trains), seeds 10000-10002.
 
-    python docs/results/stochastic_eval.py RUNS_DIR OUT_JSON   (needs the train extra)
+    python docs/results/stochastic_eval.py RUNS_DIR OUT_JSON   (needs ./training installed: stable-baselines3)
 """
 import json, sys, numpy as np, torch
 from stable_baselines3 import PPO

@@ -1,6 +1,9 @@
 //! Fuzz request decoding and validation: `cargo fuzz run requests`.
 #![no_main]
 
+#[path = "../src/harness.rs"]
+mod harness;
+
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    pmtg_server::fuzzing::one_input(data);
+    harness::one_input(data);
 });

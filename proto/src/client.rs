@@ -2,6 +2,7 @@
 
 use std::time::Duration;
 
+use pmtg_core::rollout::BatchEnv;
 use pmtg_core::{AutoresetMode, Config, EnvSpec, Overrides, ResetOutput, SeedSpec, StepOutput};
 
 use crate::PROTOCOL_VERSION;
@@ -300,3 +301,94 @@ impl StreamSession {
         }
     }
 }
+
+/// A session created on a Session stream, stepped through it: the same calls
+/// as [`RemoteSession`], one stream message each way per call.
+#[derive(Debug)]
+pub struct StreamedSession {
+    stream: StreamSession,
+    id: String,
+}
+
+impl StreamedSession {
+    /// Opens a stream on `client` and creates a session on it.
+    pub async fn create(
+        client: &Client,
+        env_id: &str,
+        overrides: &Overrides,
+        num_envs: usize,
+        seeds: &SeedSpec,
+        mode: AutoresetMode,
+    ) -> Result<Self, Status> {
+        use proto::{session_request::Request as Rq, session_response::Response as Rs};
+        let mut stream = client.stream().await?;
+        let req = create_request(env_id, overrides, num_envs, seeds, mode);
+        let Rs::Create(c) = stream.call(Rq::Create(req)).await? else {
+            return Err(Status::data_loss("create: unexpected response"));
+        };
+        Ok(Self { stream, id: c.session_id })
+    }
+
+    /// The session id.
+    pub fn id(&self) -> &str {
+        &self.id
+    }
+
+    /// Resets (all copies, or those in `mask`).
+    pub async fn reset(&mut self, seeds: &SeedSpec, mask: Option<&[bool]>) -> Result<ResetOutput, Status> {
+        use proto::{session_request::Request as Rq, session_response::Response as Rs};
+        let (seed, seeds) = seed_fields(seeds);
+        let reset_mask = mask.map(|m| m.iter().map(|&b| u8::from(b)).collect()).unwrap_or_default();
+        let req = proto::ResetRequest { session_id: self.id.clone(), seed, seeds, reset_mask };
+        let Rs::Reset(r) = self.stream.call(Rq::Reset(req)).await? else {
+            return Err(Status::data_loss("reset: unexpected response"));
+        };
+        reset_output(r)
+    }
+
+    /// Steps with `[num_envs, action_dim]` actions.
+    pub async fn step(&mut self, actions: &[f32]) -> Result<StepOutput, Status> {
+        use proto::{session_request::Request as Rq, session_response::Response as Rs};
+        let req = proto::StepRequest { session_id: self.id.clone(), actions: encode_f32(actions) };
+        let Rs::Step(r) = self.stream.call(Rq::Step(req)).await? else {
+            return Err(Status::data_loss("step: unexpected response"));
+        };
+        step_output(r)
+    }
+
+    /// Closes the session (the stream ends when this is dropped).
+    pub async fn close(mut self) -> Result<(), Status> {
+        use proto::session_request::Request as Rq;
+        self.stream.call(Rq::Close(proto::CloseSessionRequest { session_id: self.id.clone() })).await?;
+        Ok(())
+    }
+}
+
+/// A remote session driven from a plain thread through a runtime handle, as
+/// a [`BatchEnv`] for `pmtg_core::rollout::run_episodes`: the one rollout
+/// loop runs on remote envs exactly as on in-process ones.
+#[derive(Debug)]
+pub struct Blocking<S> {
+    /// The runtime the calls run on (not the calling thread's).
+    pub handle: tokio::runtime::Handle,
+    /// The session.
+    pub session: S,
+}
+
+/// The same two calls for every session kind the client has.
+macro_rules! blocking_batch_env {
+    ($($session:ty),*) => {$(
+        impl BatchEnv for Blocking<$session> {
+            fn reset_each(&mut self, seeds: &[u64]) -> Result<ResetOutput, String> {
+                self.handle
+                    .block_on(self.session.reset(&SeedSpec::Each(seeds.to_vec()), None))
+                    .map_err(|e| e.message().to_owned())
+            }
+            fn step_all(&mut self, actions: &[f32]) -> Result<StepOutput, String> {
+                self.handle.block_on(self.session.step(actions)).map_err(|e| e.message().to_owned())
+            }
+        }
+    )*};
+}
+
+blocking_batch_env!(RemoteSession, StreamedSession);

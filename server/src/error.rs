@@ -1,6 +1,7 @@
 //! The server's error type: the domain's [`EnvError`] plus what only a
 //! server can get wrong (the session registry, the protocol handshake,
-//! timeouts, shutdown), and the one exhaustive mapping to gRPC statuses.
+//! timeouts, shutdown), and the one exhaustive mapping to gRPC statuses (the domain part is
+//! `pmtg_proto::status::code_of`, shared with the fuzz target).
 //! Handlers return `Result<_, ServerError>` and use `?`.
 
 use pmtg_core::EnvError;
@@ -55,20 +56,7 @@ impl From<ServerError> for Status {
     /// Every error becomes one status; the message is the error's text.
     fn from(e: ServerError) -> Self {
         let code = match &e {
-            ServerError::Env(env) => match env {
-                EnvError::UnknownEnv { .. } => Code::NotFound,
-                EnvError::UnknownConfigKey { .. }
-                | EnvError::ConfigType { .. }
-                | EnvError::ConfigRange { .. }
-                | EnvError::ConfigChoice { .. }
-                | EnvError::ConfigInvalid { .. }
-                | EnvError::InvalidArgument { .. }
-                | EnvError::ActionShape { .. }
-                | EnvError::NonFiniteAction { .. }
-                | EnvError::ActionOutOfBounds { .. } => Code::InvalidArgument,
-                EnvError::NotReset { .. } | EnvError::EpisodeEnded { .. } => Code::FailedPrecondition,
-                EnvError::Internal { .. } => Code::Internal,
-            },
+            ServerError::Env(env) => pmtg_proto::status::code_of(env),
             ServerError::SessionNotFound { .. } => Code::NotFound,
             ServerError::TooManyEnvs { .. } => Code::InvalidArgument,
             ServerError::ProtocolMismatch { .. } | ServerError::StateUnknown { .. } => Code::FailedPrecondition,

@@ -6,7 +6,6 @@
 //! `pmtg-proto` crate, which clients link instead of this one.
 
 mod error;
-pub mod fuzzing;
 mod registry;
 pub mod security;
 mod service;

@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from . import errors
+from .config import randomize_config
 from .connection import DEFAULT_TARGET, PROTOCOL_VERSION, Connection, EnvInfo, EnvSpec, Session, StepResult
 from .env import PmtgEnv, PmtgVectorEnv
 from .errors import (DeadlineExceededError, FailedPreconditionError, InternalServerError, InvalidArgumentError,
@@ -21,7 +22,7 @@ __all__ = [
     "DEFAULT_TARGET", "PROTOCOL_VERSION", "Connection", "DeadlineExceededError", "EnvInfo", "EnvSpec",
     "FailedPreconditionError", "InternalServerError", "InvalidArgumentError", "LocalServer", "NotFoundError",
     "PmtgEnv", "PmtgError", "PmtgVectorEnv", "ProtocolError", "ResourceExhaustedError", "ServerUnavailableError",
-    "Session", "StepResult", "UnauthenticatedError", "errors", "find_server_binary", "make", "make_sb3_vec_env", "make_vec",
+    "Session", "StepResult", "UnauthenticatedError", "errors", "find_server_binary", "make", "make_sb3_vec_env", "make_vec", "randomize_config",
 ]
 
 

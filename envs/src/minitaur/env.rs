@@ -28,22 +28,26 @@
 //! `episode_seconds`.
 
 use std::collections::VecDeque;
-use std::f64::consts::TAU;
 
 use pmtg_core::config::Config;
-use pmtg_core::env::{Env, EnvKind, Transition};
+use pmtg_core::env::{Env, Transition};
 use pmtg_core::error::EnvError;
 use pmtg_core::pmtg::PmtgLayer;
 use pmtg_core::rng::Rng;
 use pmtg_core::spec::{EnvSpec, TensorSpec};
 use pmtg_core::tg::{self, LegTg, LegTgConstants, LegTgParams, TrajectoryGenerator};
 
+use super::info::{self, Moment, StepRecord};
 use super::leg;
-use super::motor::Motor;
-use super::robot::{ChainLayout, FootShape, ModelOptions, Robot, RobotConfig, SelfCollisionPairs, body_names};
+use super::robot::{Robot, RobotConfig};
+use super::settings::Settings;
+use super::task::{Push, push_at};
 
+pub use super::info::INFO_KEYS;
 pub use super::randomize::{RANDOMIZABLE, RandomKey, Randomized, randomization, randomize_overrides};
 pub use super::schema::MinitaurKind;
+pub use super::settings::robot_config;
+pub use super::task::Task;
 
 /// Env id.
 pub const ID: &str = "minitaur";
@@ -59,73 +63,6 @@ pub const TG_HEIGHT_RANGE: (f32, f32) = (-0.4, 0.6);
 pub const REACTIVE_LIMIT: f32 = 0.8;
 /// Observation bound on the IMU rates (rad/s); readings are clamped to it.
 pub const RATE_LIMIT: f32 = 50.0;
-
-const INFO_KEYS: [&str; 22] = [
-    "forward_speed",
-    "target_speed",
-    "tg_frequency",
-    "tg_amplitude",
-    "tg_height",
-    "tg_phase",
-    "swing_0",
-    "swing_1",
-    "swing_2",
-    "swing_3",
-    "extension_0",
-    "extension_1",
-    "extension_2",
-    "extension_3",
-    "body_height",
-    "push_force",
-    "fell",
-    "physics_error",
-    "loop_gap_max",
-    "distance",
-    "yaw",
-    "self_contact_force",
-];
-
-/// What one control step did, for the info row.
-#[derive(Debug, Clone, Copy, Default)]
-struct StepRecord {
-    u: [f64; 8],
-    params: [f64; 3],
-    speed: f64,
-    push: [f64; 3],
-    fell: bool,
-    error: bool,
-}
-
-#[derive(Debug, Clone, Copy)]
-struct Push {
-    start: f64,
-    end: f64,
-    force: [f64; 3],
-}
-
-#[derive(Debug, Clone)]
-struct Settings {
-    pmtg: bool,
-    v_max: f64,
-    sigma: f64,
-    episode: f64,
-    knots: [f64; 4],
-    pushes: bool,
-    push_count: usize,
-    push_vertical: f64,
-    push_horizontal: f64,
-    push_duration: (f64, f64),
-    substeps: usize,
-    control_dt: f64,
-    imu_noise: f64,
-    latency: f64,
-    fall_height: f64,
-    settle: f64,
-    poses: bool,
-    blowup_at: u32,
-    robot: RobotConfig,
-    randomize: Vec<Randomized>,
-}
 
 /// The values of one episode for the keys that may be randomised.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -152,60 +89,6 @@ pub struct Minitaur {
     steps: u32,
     max_steps: u32,
     last_obs: Vec<f32>,
-}
-
-pub(crate) fn invalid(key: &str, reason: String) -> EnvError {
-    EnvError::ConfigInvalid { key: key.to_owned(), reason }
-}
-
-/// The robot's simulation settings from a resolved `minitaur` config; refuses
-/// a `kd` that makes the explicit motor PD unstable at `physics_dt`.
-pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
-    let physics_dt = c.number("physics_dt");
-    let motor = Motor { kp: c.number("kp"), kd: c.number("kd"), ..Motor::default() };
-    let ratio = super::robot::pd_stability_ratio(&motor, physics_dt);
-    if ratio >= 2.0 {
-        // The largest stable kd at this physics_dt, from damping * dt / I < 2.
-        let kd_max = ((2.0 * super::robot::UPPER_AXIS_INERTIA / physics_dt) * super::motor::RESISTANCE / 0.1
-            - super::motor::TORQUE_CONSTANT)
-            / super::motor::VOLTAGE;
-        return Err(invalid(
-            "kd",
-            format!(
-                "{} makes the explicit motor PD unstable at physics_dt = {physics_dt} s (damping x dt / inertia = {ratio:.2} >= 2); use kd < {kd_max:.4} or a smaller physics_dt",
-                motor.kd
-            ),
-        ));
-    }
-    Ok(RobotConfig {
-        physics_dt,
-        solver_iterations: c.integer("solver_iterations") as usize,
-        pgs_iterations: c.integer("solver_pgs_iterations") as usize,
-        friction: c.number("friction"),
-        mass_scale: c.number("mass_scale"),
-        motor: Motor { strength: c.number("motor_strength"), ..motor },
-        model: ModelOptions {
-            self_collision: c.flag("self_collision"),
-            self_collision_pairs: if c.choice("self_collision_pairs") == "rails" {
-                SelfCollisionPairs::RailsAndUpperLinks
-            } else {
-                SelfCollisionPairs::All
-            },
-            foot: if c.choice("foot_shape") == "box" { FootShape::Box } else { FootShape::Capsule },
-            chains: if c.choice("chain_layout") == "reference" {
-                ChainLayout::Reference
-            } else {
-                ChainLayout::Mirrored
-            },
-            rotor_inertia_quirk: c.flag("rotor_inertia_quirk"),
-            ground_contact_frequency: c.number("ground_contact_frequency"),
-            ground_contact_damping_ratio: c.number("ground_contact_damping_ratio"),
-            coulomb_friction: c.choice("friction_model") == "coulomb",
-            self_contact_frequency: c.number("self_contact_frequency"),
-            contact_prediction_distance: c.number("contact_prediction_distance"),
-        },
-        ..RobotConfig::default()
-    })
 }
 
 /// Everything a Minitaur is made of but its physics world: the typed
@@ -245,72 +128,8 @@ impl Minitaur {
     }
 
     fn plan(c: &Config) -> Result<Plan, EnvError> {
-        let physics_dt = c.number("physics_dt");
-        let control_dt = c.number("control_dt");
-        let ratio = control_dt / physics_dt;
-        let substeps = ratio.round();
-        if (ratio - substeps).abs() > 1e-6 || substeps < 1.0 {
-            return Err(invalid(
-                "control_dt",
-                format!("{control_dt} s is not a whole multiple of physics_dt = {physics_dt} s"),
-            ));
-        }
-        let knots = [
-            c.number("ramp_up_start"),
-            c.number("ramp_up_end"),
-            c.number("ramp_down_start"),
-            c.number("ramp_down_end"),
-        ];
-        let names = ["ramp_up_start", "ramp_up_end", "ramp_down_start", "ramp_down_end"];
-        for k in 1..4 {
-            if knots[k] < knots[k - 1] {
-                return Err(invalid(
-                    names[k],
-                    format!("{} is before {} = {}; the knots must not decrease", knots[k], names[k - 1], knots[k - 1]),
-                ));
-            }
-        }
-        let (dmin, dmax) = (c.number("push_duration_min"), c.number("push_duration_max"));
-        if dmax < dmin {
-            return Err(invalid("push_duration_max", format!("{dmax} is below push_duration_min = {dmin}")));
-        }
-        let robot = robot_config(c)?;
-        let episode = c.number("episode_seconds");
-        let max_steps = (episode / control_dt).round().max(1.0) as u32;
-        let pmtg = c.choice("controller") == "pmtg";
-        let v_max = c.number("v_max");
-        let s = Settings {
-            pmtg,
-            v_max,
-            sigma: c.number("sigma_ratio") * v_max,
-            episode,
-            knots,
-            pushes: c.flag("pushes"),
-            push_count: c.integer("push_count") as usize,
-            push_vertical: c.number("push_vertical_max"),
-            push_horizontal: c.number("push_horizontal_max"),
-            push_duration: (dmin, dmax),
-            substeps: substeps as usize,
-            control_dt,
-            imu_noise: c.number("imu_noise"),
-            latency: c.number("latency"),
-            fall_height: c.number("fall_height"),
-            settle: c.number("settle_seconds"),
-            poses: c.flag("info_body_poses"),
-            blowup_at: c.integer("debug_blowup_at_step") as u32,
-            robot,
-            randomize: randomization(MinitaurKind::new().schema(), c)?,
-        };
-        if let Some(r) = s.randomize.iter().find(|r| r.key == RandomKey::MassScale) {
-            // The lightest robot of the range must keep the explicit PD stable.
-            let ratio = super::robot::pd_stability_ratio(&s.robot.motor, physics_dt) / r.low;
-            if ratio >= 2.0 {
-                return Err(invalid(
-                    "randomize_mass_scale",
-                    format!("a mass scale of {} makes the explicit motor PD unstable (ratio {ratio:.2} >= 2)", r.low),
-                ));
-            }
-        }
+        let s = Settings::from_config(c)?;
+        let (pmtg, v_max, control_dt, max_steps) = (s.pmtg, s.task.v_max, s.control_dt, s.max_steps());
         let constants = LegTgConstants {
             swing_center: c.number("tg_swing_center"),
             extension_amplitude: c.number("tg_extension_amplitude"),
@@ -347,23 +166,7 @@ impl Minitaur {
         } else {
             legs
         };
-        let mut info_keys: Vec<String> = INFO_KEYS.iter().map(|k| (*k).to_owned()).collect();
-        if s.poses {
-            for body in body_names() {
-                for f in ["px", "py", "pz", "qx", "qy", "qz", "qw"] {
-                    info_keys.push(format!("pose_{body}_{f}"));
-                }
-            }
-            for l in 0..4 {
-                for f in ["x", "y", "z"] {
-                    info_keys.push(format!("foot_{l}_{f}"));
-                }
-            }
-            info_keys.extend(["push_x", "push_y", "push_z"].map(String::from));
-        }
-        for r in &s.randomize {
-            info_keys.push(format!("episode_{}", r.key.name()));
-        }
+        let info_keys = info::info_keys(s.poses, &s.randomize);
         let spec = EnvSpec { observation, action, info_keys, max_episode_steps: max_steps, control_dt };
         Ok(Plan { s, layer, spec, max_steps })
     }
@@ -373,51 +176,9 @@ impl Minitaur {
         &self.robot
     }
 
-    /// The target speed at episode time `t`.
-    pub fn target_speed(&self, t: f64) -> f64 {
-        let k = self.s.knots.map(|f| f * self.s.episode);
-        let ramp = |a: f64, b: f64| {
-            if b > a {
-                ((t - a) / (b - a)).clamp(0.0, 1.0)
-            } else if t >= a {
-                1.0
-            } else {
-                0.0
-            }
-        };
-        self.s.v_max * (ramp(k[0], k[1]) - ramp(k[2], k[3]))
-    }
-
-    /// The reward for forward speed `v` at target `v_t`.
-    pub fn reward(&self, v: f64, v_t: f64) -> f64 {
-        self.s.v_max * (-(v - v_t).powi(2) / (2.0 * self.s.sigma * self.s.sigma)).exp()
-    }
-
-    fn push_at(&self, t: f64) -> [f64; 3] {
-        let mut f = [0.0; 3];
-        for p in self.pushes.iter().filter(|p| t >= p.start && t < p.end) {
-            for (a, b) in f.iter_mut().zip(p.force) {
-                *a += b;
-            }
-        }
-        f
-    }
-
-    fn sample_pushes(&mut self, rng: &mut Rng) {
-        self.pushes.clear();
-        if !self.s.pushes {
-            return;
-        }
-        for _ in 0..self.s.push_count {
-            let start = rng.range(0.0, self.s.episode);
-            let duration = rng.range(self.s.push_duration.0, self.s.push_duration.1);
-            let angle = rng.range(0.0, TAU);
-            let horizontal = rng.range(0.0, self.s.push_horizontal);
-            let vertical = rng.range(-self.s.push_vertical, self.s.push_vertical);
-            let force = [horizontal * angle.cos(), horizontal * angle.sin(), vertical];
-            self.pushes.push(Push { start, end: start + duration, force });
-        }
-        self.pushes.sort_by(|a, b| a.start.total_cmp(&b.start));
+    /// The task: speed profile, reward, pushes.
+    pub fn task(&self) -> &Task {
+        &self.s.task
     }
 
     /// The IMU reading `latency` seconds ago, linearly interpolated between physics steps.
@@ -449,7 +210,7 @@ impl Minitaur {
             let noise = if self.ep.imu_noise > 0.0 { self.ep.imu_noise * rng.normal() } else { 0.0 };
             *o = (v + noise) as f32;
         }
-        obs[4] = self.target_speed(self.time) as f32;
+        obs[4] = self.s.task.target_speed(self.time) as f32;
         if self.s.pmtg {
             self.layer.write_phase(&mut obs[5..7]);
         }
@@ -458,48 +219,13 @@ impl Minitaur {
     }
 
     fn write_info(&self, info: &mut [f32], r: &StepRecord) {
-        let base = self.robot.base_position();
-        let gaps = self.robot.foot_gaps();
-        let (u, params) = (&r.u, &r.params);
-        let head = [
-            r.speed,
-            self.target_speed(self.time),
-            params[0],
-            params[1],
-            params[2],
-            self.layer.tg().phase(),
-            u[0],
-            u[2],
-            u[4],
-            u[6],
-            u[1],
-            u[3],
-            u[5],
-            u[7],
-            base[2],
-            r.push.iter().map(|f| f * f).sum::<f64>().sqrt(),
-            f64::from(u8::from(r.fell)),
-            f64::from(u8::from(r.error)),
-            gaps.iter().copied().fold(0.0, f64::max),
-            base[0],
-            self.robot.yaw(),
-            if r.error { 0.0 } else { self.robot.self_contact_force() },
-        ];
-        for (slot, v) in info.iter_mut().zip(head) {
-            *slot = if v.is_finite() { v as f32 } else { 0.0 };
-        }
-        let extra = self.spec.info_keys.len() - self.drawn.len();
-        for (slot, v) in info[extra..].iter_mut().zip(&self.drawn) {
-            *slot = *v as f32;
-        }
-        if self.s.poses && !r.error {
-            let poses = self.robot.body_poses();
-            let feet = self.robot.foot_positions();
-            let values = poses.iter().flatten().chain(feet.iter().flatten()).chain(r.push.iter());
-            for (slot, v) in info[INFO_KEYS.len()..].iter_mut().zip(values) {
-                *slot = *v as f32;
-            }
-        }
+        let at = Moment {
+            target_speed: self.s.task.target_speed(self.time),
+            tg_phase: self.layer.tg().phase(),
+            drawn: &self.drawn,
+            poses: self.s.poses,
+        };
+        info::write(info, &self.robot, r, &at);
     }
 
     /// Draws this episode's randomised values (one uniform draw per
@@ -554,7 +280,7 @@ impl Env for Minitaur {
             self.robot.step(&neutral, None, [0.0; 3]);
         }
         self.record_imu();
-        self.sample_pushes(rng);
+        self.s.task.sample_pushes(rng, &mut self.pushes);
         self.observe(rng, obs);
         info.iter_mut().for_each(|v| *v = 0.0);
         self.write_info(info, &StepRecord::default());
@@ -584,7 +310,7 @@ impl Env for Minitaur {
         let mut push = [0.0; 3];
         for k in 0..self.s.substeps {
             let t = self.time + k as f64 * self.s.robot.physics_dt;
-            push = self.push_at(t);
+            push = push_at(&self.pushes, t);
             self.robot.step(&targets, None, push);
             self.record_imu();
         }
@@ -600,8 +326,8 @@ impl Env for Minitaur {
         }
         let end = self.robot.base_position();
         let speed = (end[0] - start[0]) / self.s.control_dt;
-        let target = self.target_speed(self.time);
-        let reward = self.reward(speed, target);
+        let target = self.s.task.target_speed(self.time);
+        let reward = self.s.task.reward(speed, target);
         let fell = self.robot.up_z() < FALL_UP_Z || end[2] < self.s.fall_height;
         self.observe(rng, obs);
         self.write_info(info, &StepRecord { u, params, speed, push, fell, error: false });
@@ -613,6 +339,7 @@ impl Env for Minitaur {
 mod tests {
     use super::*;
     use pmtg_core::config::{Overrides, Value};
+    use pmtg_core::env::EnvKind;
 
     fn make(pairs: &[(&str, Value)]) -> Minitaur {
         let o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), v.clone())).collect();
@@ -622,22 +349,22 @@ mod tests {
     #[test]
     fn the_speed_profile_ramps_holds_and_returns() {
         let env = make(&[]);
-        assert_eq!(env.target_speed(0.0), 0.0);
-        assert_eq!(env.target_speed(2.0), 0.0);
-        assert!((env.target_speed(5.0) - 0.2).abs() < 1e-12);
-        assert!((env.target_speed(12.0) - 0.4).abs() < 1e-12);
-        assert!((env.target_speed(20.0) - 0.2).abs() < 1e-12);
-        assert_eq!(env.target_speed(24.0), 0.0);
+        assert_eq!(env.s.task.target_speed(0.0), 0.0);
+        assert_eq!(env.s.task.target_speed(2.0), 0.0);
+        assert!((env.s.task.target_speed(5.0) - 0.2).abs() < 1e-12);
+        assert!((env.s.task.target_speed(12.0) - 0.4).abs() < 1e-12);
+        assert!((env.s.task.target_speed(20.0) - 0.2).abs() < 1e-12);
+        assert_eq!(env.s.task.target_speed(24.0), 0.0);
     }
 
     #[test]
     fn the_reward_is_the_paper_formula() {
         let env = make(&[("v_max", Value::Number(0.8))]);
-        assert!((env.reward(0.3, 0.3) - 0.8).abs() < 1e-12);
-        let r = env.reward(0.0, 0.8); // one sigma (= v_max) off
+        assert!((env.s.task.reward(0.3, 0.3) - 0.8).abs() < 1e-12);
+        let r = env.s.task.reward(0.0, 0.8); // one sigma (= v_max) off
         assert!((r - 0.8 * (-0.5f64).exp()).abs() < 1e-12);
         let narrow = make(&[("v_max", Value::Number(0.8)), ("sigma_ratio", Value::Number(0.2))]);
-        assert!((narrow.reward(0.16, 0.0) - 0.8 * (-0.5f64).exp()).abs() < 1e-12);
+        assert!((narrow.s.task.reward(0.16, 0.0) - 0.8 * (-0.5f64).exp()).abs() < 1e-12);
     }
 
     #[test]
@@ -676,6 +403,7 @@ mod tests {
 mod randomization_tests {
     use super::*;
     use pmtg_core::config::{Overrides, Value};
+    use pmtg_core::env::EnvKind;
 
     fn make(pairs: &[(&str, f64)]) -> Result<Minitaur, EnvError> {
         let mut o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), Value::Number(*v))).collect();

@@ -6,13 +6,19 @@
 //! * [`motor`]: the DC-motor PD law.
 //! * [`robot`]: the rigid-body model (chassis, four five-bar legs) in rapier.
 //! * [`env`]: the `minitaur` environment: PMTG or reactive control, the
-//!   speed profile, the reward, random pushes, the stepping.
+//!   observation and the stepping.
+//! * [`settings`]: the typed settings, parsed once from the config.
+//! * [`task`]: the speed profile, the reward and the random pushes.
+//! * [`info`]: the info row's layout and values.
 //! * [`schema`]: the env family and its config schema.
 //! * [`randomize`]: per-episode domain randomisation specs.
 
 pub mod env;
+pub mod info;
 pub mod leg;
 pub mod motor;
 pub mod randomize;
 pub mod robot;
 pub mod schema;
+pub mod settings;
+pub mod task;

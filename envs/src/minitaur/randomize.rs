@@ -5,7 +5,7 @@
 use pmtg_core::config::{Config, ConfigSchema, Overrides, Value};
 use pmtg_core::error::EnvError;
 
-use super::env::invalid;
+use super::settings::invalid;
 
 /// The description of every `randomize_<key>` key.
 pub(crate) const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisation of <key>: each episode draws <key> uniformly from \

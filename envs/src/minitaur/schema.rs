@@ -22,6 +22,13 @@ impl Default for MinitaurKind {
 }
 
 impl MinitaurKind {
+    /// One family for the whole process (its schema is a pure function of
+    /// nothing, built once): what the env's own checks read bounds from.
+    pub fn shared() -> &'static MinitaurKind {
+        static KIND: std::sync::LazyLock<MinitaurKind> = std::sync::LazyLock::new(MinitaurKind::new);
+        &KIND
+    }
+
     /// The family with its config schema.
     pub fn new() -> Self {
         use ConfigKey as K;

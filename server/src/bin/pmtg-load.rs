@@ -3,11 +3,13 @@
 //! `cargo run --release -p pmtg-server --bin pmtg-load -- [--clients 1,2,4,64] [--fig-steps 10000] [--minitaur-steps 1000]`
 //!
 //! For every k in `--clients`, k clients (each its own connection and
-//! session stream, one env) step the figure-eight `--fig-steps` times, then
-//! the Minitaur `--minitaur-steps` times, all at once. Each client's
-//! trajectory (observation, reward and flag bits) is hashed and compared
-//! with the same seed and actions stepped alone in this process: any
-//! cross-talk between sessions changes a hash. Prints aggregate throughput
+//! session stream, one env) run two episodes of the figure-eight of
+//! `--fig-steps / 2` steps each, then of the Minitaur (`--minitaur-steps / 2`),
+//! all at once, through the one rollout loop (`pmtg_core::rollout`). Each
+//! client's trajectory (the bits of every observation, each episode's
+//! return, length and ending) is hashed and compared with the same seeds and
+//! actions run alone in this process, through the same loop: any cross-talk
+//! between sessions changes a hash. Prints aggregate throughput
 //! and the scaling against k x one client, then a fairness run: a client
 //! with a `--big-batch`-env Minitaur session next to a single-env client,
 //! with the small client's latency alone and beside it. Exits non-zero on
@@ -17,8 +19,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use pmtg_core::{AutoresetMode, Overrides, SeedSpec, Session, Value, rng::Rng};
-use pmtg_proto::client::{Client, StreamSession, create_request, step_output};
+use pmtg_core::rollout::{BatchEnv, run_episodes};
+use pmtg_core::{AutoresetMode, EnvSpec, Overrides, SeedSpec, Session, Value, rng::Rng};
+use pmtg_proto::client::{Blocking, Client, StreamSession, StreamedSession, create_request};
 use pmtg_proto::encode_f32;
 use pmtg_proto::proto::{self, session_request::Request as Rq, session_response::Response as Rs};
 use pmtg_server::ServerConfig;
@@ -59,12 +62,21 @@ impl Env {
             Env::Minitaur => "minitaur",
         }
     }
-    fn overrides(self) -> Overrides {
-        match self {
-            Env::FigureEight => Overrides::new(),
-            // Long enough that an episode spans the run; pushes on (seeded).
-            Env::Minitaur => [("episode_seconds".to_owned(), Value::Number(600.0))].into_iter().collect(),
-        }
+    /// The config of a client's episodes: [`EPISODES`] of them fill `steps`
+    /// (the Minitaur's pushes on, seeded).
+    fn overrides(self, steps: usize) -> Overrides {
+        let per = (steps / EPISODES).max(1);
+        let (key, value) = match self {
+            Env::FigureEight => ("episode_steps", Value::Integer(per as i64)),
+            Env::Minitaur => ("episode_seconds", Value::Number(per as f64 * 0.01)),
+        };
+        [(key.to_owned(), value)].into_iter().collect()
+    }
+    /// The env's spec as a client gets it (`DescribeEnv`) or as it is here.
+    fn spec(self, steps: usize) -> EnvSpec {
+        let catalog = pmtg_envs::catalog();
+        let kind = catalog.get(self.id()).expect("known env");
+        pmtg_core::env::describe(kind.as_ref(), &self.overrides(steps)).expect("valid config").1
     }
     fn action_dim(self) -> usize {
         match self {
@@ -73,6 +85,9 @@ impl Env {
         }
     }
 }
+
+/// Episodes per client and env.
+const EPISODES: usize = 2;
 
 /// The actions of client `i` at step `k`: small seeded noise around zero
 /// (for the Minitaur: residuals around the nominal gait).
@@ -107,59 +122,73 @@ fn seed_of(i: usize) -> u64 {
     1000 + i as u64
 }
 
-/// The trajectory hash of client `i` stepped alone, in this process.
+/// Client `i`'s episodes on `batch` (one env) through the rollout loop: the
+/// trajectory hash and the control steps run.
+fn trajectory(batch: &mut dyn BatchEnv, spec: &EnvSpec, env: Env, i: usize) -> Result<(u64, usize), String> {
+    let mut h = Hash::new();
+    let mut rng = Rng::new(seed_of(i));
+    let mut steps = 0;
+    for e in 0..EPISODES as u64 {
+        let seed = seed_of(i) + 1_000_000 * e;
+        let episodes = run_episodes(batch, spec, &[seed], &[false], |_, obs, a| {
+            h.f32s(obs);
+            a.copy_from_slice(&action(env, &mut rng));
+        })?;
+        for ep in episodes {
+            h.bytes(&ep.ret.to_bits().to_le_bytes());
+            h.bytes(&(ep.steps as u64).to_le_bytes());
+            h.bytes(&[u8::from(ep.terminated)]);
+            steps += ep.steps;
+        }
+    }
+    Ok((h.0, steps))
+}
+
+/// The trajectory hash of client `i` run alone, in this process.
 fn expected(env: Env, i: usize, steps: usize) -> u64 {
     let catalog = pmtg_envs::catalog();
     let kind = catalog.get(env.id()).expect("known env");
-    let mut s = Session::new("alone", kind.as_ref(), &env.overrides(), vec![seed_of(i)], AutoresetMode::NextStep)
-        .expect("session");
-    let mut h = Hash::new();
-    h.f32s(&s.reset(&SeedSpec::Continue, None).expect("reset").observations);
-    let mut rng = Rng::new(seed_of(i));
-    for _ in 0..steps {
-        let out = s.step(&action(env, &mut rng)).expect("step");
-        h.f32s(&out.observations);
-        h.f32s(&out.rewards);
-        h.bytes(&out.terminated);
-    }
-    h.0
+    let overrides = env.overrides(steps);
+    let mut s =
+        Session::new("alone", kind.as_ref(), &overrides, vec![seed_of(i)], AutoresetMode::NextStep).expect("session");
+    trajectory(&mut s, &env.spec(steps), env, i).expect("in-process episodes").0
 }
 
+/// A session on a new stream, for the fairness run: the figure-eight at its
+/// defaults, the Minitaur with episodes longer than the run.
 async fn open(client: &Client, env: Env, envs: usize, seed: u64) -> Result<(StreamSession, String), String> {
     let mut st = client.stream().await.map_err(|e| e.to_string())?;
-    let req = create_request(env.id(), &env.overrides(), envs, &SeedSpec::Base(seed), AutoresetMode::NextStep);
+    let overrides: Overrides = match env {
+        Env::FigureEight => Overrides::new(),
+        Env::Minitaur => [("episode_seconds".to_owned(), Value::Number(600.0))].into_iter().collect(),
+    };
+    let req = create_request(env.id(), &overrides, envs, &SeedSpec::Base(seed), AutoresetMode::NextStep);
     let Rs::Create(c) = st.call(Rq::Create(req)).await.map_err(|e| e.to_string())? else {
         return Err("create: unexpected response".into());
     };
     Ok((st, c.session_id))
 }
 
-/// One client: its own connection and session; returns its trajectory hash.
-async fn client_run(target: String, env: Env, i: usize, steps: usize) -> Result<u64, String> {
+/// One client: its own connection and session stream, driven from a
+/// blocking thread through the rollout loop; returns its trajectory hash and
+/// the steps it ran.
+async fn client_run(target: String, env: Env, i: usize, steps: usize) -> Result<(u64, usize), String> {
     let client = Client::connect(&target).await?;
-    let (mut st, id) = open(&client, env, 1, seed_of(i)).await?;
-    let mut h = Hash::new();
-    let Rs::Reset(r) = st
-        .call(Rq::Reset(proto::ResetRequest { session_id: id.clone(), ..Default::default() }))
-        .await
-        .map_err(|e| e.to_string())?
-    else {
-        return Err("reset: unexpected response".into());
-    };
-    h.f32s(&pmtg_proto::decode_f32(&r.observations).ok_or("reset: bad observations")?);
-    let mut rng = Rng::new(seed_of(i));
-    for k in 0..steps {
-        let req = proto::StepRequest { session_id: id.clone(), actions: encode_f32(&action(env, &mut rng)) };
-        let Rs::Step(r) = st.call(Rq::Step(req)).await.map_err(|e| format!("step {k}: {e}"))? else {
-            return Err("step: unexpected response".into());
-        };
-        let out = step_output(r).map_err(|e| e.to_string())?;
-        h.f32s(&out.observations);
-        h.f32s(&out.rewards);
-        h.bytes(&out.terminated);
-    }
-    st.call(Rq::Close(proto::CloseSessionRequest { session_id: id })).await.map_err(|e| e.to_string())?;
-    Ok(h.0)
+    let overrides = env.overrides(steps);
+    let (_, spec) = client.describe(env.id(), &overrides).await.map_err(|e| e.message().to_owned())?;
+    let session =
+        StreamedSession::create(&client, env.id(), &overrides, 1, &SeedSpec::Base(seed_of(i)), AutoresetMode::NextStep)
+            .await
+            .map_err(|e| e.message().to_owned())?;
+    let handle = tokio::runtime::Handle::current();
+    let (result, session) = tokio::task::spawn_blocking(move || {
+        let mut batch = Blocking { handle, session };
+        (trajectory(&mut batch, &spec, env, i), batch.session)
+    })
+    .await
+    .map_err(|e| format!("client thread: {e}"))?;
+    session.close().await.map_err(|e| e.message().to_owned())?;
+    result
 }
 
 struct Round {
@@ -174,11 +203,13 @@ struct Round {
 async fn round(target: &str, env: Env, k: usize, steps: usize, want: &[u64]) -> Round {
     let start = Instant::now();
     let tasks: Vec<_> = (0..k).map(|i| tokio::spawn(client_run(target.to_owned(), env, i, steps))).collect();
-    let (mut errors, mut mismatches) = (0, 0);
+    let (mut errors, mut mismatches, mut total) = (0, 0, 0);
     for (i, t) in tasks.into_iter().enumerate() {
         match t.await {
-            Ok(Ok(h)) if h == want[i] => {}
-            Ok(Ok(_)) => mismatches += 1,
+            Ok(Ok((h, n))) => {
+                total += n;
+                mismatches += usize::from(h != want[i]);
+            }
             Ok(Err(e)) => {
                 errors += 1;
                 tracing::error!(client = i, "{e}");
@@ -190,7 +221,7 @@ async fn round(target: &str, env: Env, k: usize, steps: usize, want: &[u64]) -> 
         }
     }
     let seconds = start.elapsed().as_secs_f64();
-    Round { k, env, seconds, steps_per_s: (k * steps) as f64 / seconds, errors, mismatches }
+    Round { k, env, seconds, steps_per_s: total as f64 / seconds, errors, mismatches }
 }
 
 fn quantiles(mut lat: Vec<Duration>) -> (f64, f64, f64) {

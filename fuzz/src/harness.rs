@@ -5,26 +5,25 @@
 //! status; a panic, an INTERNAL or UNKNOWN status, an empty message or a
 //! non-finite number in an accepted answer is a bug (the function panics).
 //! Decoding is the service's own path (`pmtg_proto::codec::decode_create`,
-//! `decode_reset`, `decode_actions`), so the fuzzer tests what the server
-//! runs. Used by the cargo-fuzz target in `fuzz/` and by a seeded smoke test
-//! here; it lives in the server because it checks the server's status
-//! mapping (`ServerError` to `tonic::Status`).
+//! `decode_reset`, `decode_actions`), and a refusal is classified by the
+//! server's own status mapping for domain errors (`pmtg_proto::status`), so
+//! the fuzzer tests what the server runs without linking the server.
+//!
+//! One source file, compiled twice: as a module of the cargo-fuzz target
+//! (`fuzz/fuzz_targets/requests.rs`) and of the stable smoke test
+//! `tests/fuzz_smoke.rs` (`cargo test -p pmtg-tests --test fuzz_smoke`).
 
 use pmtg_core::{AutoresetMode, EnvError, SeedSpec, Session};
 use prost::Message;
-use tonic::Code;
 
-use crate::error::ServerError;
 use pmtg_proto::codec::{decode_actions, decode_create, decode_reset, overrides_from_proto};
 use pmtg_proto::proto;
+use pmtg_proto::status::{code_of, is_client_error};
 
 fn refused(e: EnvError) {
-    let s = tonic::Status::from(ServerError::from(e));
-    assert!(
-        matches!(s.code(), Code::InvalidArgument | Code::NotFound | Code::FailedPrecondition | Code::ResourceExhausted),
-        "a client error must not be {s:?}"
-    );
-    assert!(!s.message().is_empty(), "status without a message");
+    let code = code_of(&e);
+    assert!(is_client_error(code), "a client error must not be {code:?}: {e}");
+    assert!(!e.to_string().is_empty(), "an error without a message");
 }
 
 fn finite(v: &[f32]) {

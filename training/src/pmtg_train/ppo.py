@@ -1,17 +1,18 @@
 """Stable-Baselines3 PPO against a pmtg-server: the paper's figure-eight and
 Minitaur experiments, a plot of the learning curves and a client benchmark.
 
-    python -m pmtg_client.train figure-eight --steps 600000 --seeds 0,1,2 --out runs/ppo-figure-eight
-    python -m pmtg_client.train minitaur --steps 300000 --seeds 0 --out runs/ppo-minitaur
-    python -m pmtg_client.train plot runs/ppo-figure-eight --out curves.png
-    python -m pmtg_client.train bench --steps 8192
+    python -m pmtg_train figure-eight --steps 600000 --seeds 0,1,2 --out runs/ppo-figure-eight
+    python -m pmtg_train minitaur --steps 300000 --seeds 0 --out runs/ppo-minitaur
+    python -m pmtg_train plot runs/ppo-figure-eight --out curves.png
+    python -m pmtg_train bench --steps 8192
 
 Without `--target` a pmtg-server is started on 127.0.0.1:0 for the run (see
 `pmtg_client.LocalServer`) and stopped at the end. Every run folder gets
 `curve.csv` (env_steps, wall_seconds, mean_episode_return, episodes: one row
 per PPO rollout, the mean over the episodes that ended in it), `summary.json`
 (the deterministic evaluation) and `model.zip`; `--tensorboard DIR` adds
-SB3's TensorBoard logs. Needs the `train` extra (stable-baselines3, torch).
+SB3's TensorBoard logs. Installed apart from the client library
+(`pip install ./client-py ./training`: stable-baselines3, torch).
 """
 from __future__ import annotations
 
@@ -28,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from .server import LocalServer
+import pmtg_client
+from pmtg_client import LocalServer
 
 #: PPO settings per env (SB3 defaults otherwise). Two ReLU layers as the paper.
 PPO_DEFAULTS: dict[str, dict[str, Any]] = {
@@ -94,8 +96,6 @@ def _timed(venv: Any) -> Any:
 def make_venv(env_id: str, num_envs: int, target: str, seed: int, config: dict[str, Any], batched: bool = True):
     """One batched session of `num_envs` (one RPC per step), or SB3's
     DummyVecEnv of `num_envs` single-env clients (one RPC per env per step)."""
-    import pmtg_client
-
     if batched:
         venv = pmtg_client.make_sb3_vec_env(env_id, num_envs, target=target, **config)
     else:
@@ -151,8 +151,6 @@ def curve_logger(path: pathlib.Path, start: float, quiet: bool) -> Any:
 def evaluate(model: Any, env_id: str, target: str, config: dict[str, Any], seeds: Sequence[int]) -> dict[str, Any]:
     """Deterministic episodes of `model`, and of a policy that does nothing
     (action 0) on the same seeds."""
-    import pmtg_client
-
     env = pmtg_client.make(env_id, target=target, **config)
     out: dict[str, Any] = {"seeds": list(seeds)}
     try:
@@ -256,31 +254,12 @@ def _parse_config(pairs: Sequence[str]) -> dict[str, Any]:
     return cfg
 
 
-RANDOMIZABLE = ("friction", "mass_scale", "motor_strength", "latency", "imu_noise", "ground_contact_frequency",
-                "self_contact_frequency")
-
-
 def randomize_config(spec: str) -> dict[str, float]:
-    """The Minitaur's randomisation spec as `pmtg-ars train --randomize`
-    takes it (`key=low:high,...`): each range becomes the key's value (its
-    middle) and `randomize_<key>` (its half-width); the server checks the
-    ranges against the keys' bounds. Each episode draws its values from its
-    own seed."""
-    cfg: dict[str, float] = {}
-    for part in (p.strip() for p in spec.split(",")):
-        if not part:
-            continue
-        key, _, rng = part.partition("=")
-        lo, sep, hi = rng.partition(":")
-        try:
-            low, high = float(lo), float(hi)
-        except ValueError:
-            low = high = float("nan")
-        if key not in RANDOMIZABLE or not sep or not low <= high:
-            raise SystemExit(f"--randomize {part!r}: expected KEY=LOW:HIGH with LOW <= HIGH, KEY one of {', '.join(RANDOMIZABLE)}")
-        cfg[key] = (low + high) / 2
-        cfg[f"randomize_{key}"] = (high - low) / 2
-    return cfg
+    """`--randomize KEY=LOW:HIGH,...` as config keys (`pmtg_client.randomize_config`)."""
+    try:
+        return pmtg_client.randomize_config(spec)
+    except ValueError as e:
+        raise SystemExit(f"--randomize: {e}") from None
 
 
 def _experiment(args: argparse.Namespace) -> int:
@@ -420,7 +399,7 @@ def bench(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m pmtg_client.train", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m pmtg_train", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
     for env_id, steps in (("figure-eight", 600_000), ("minitaur", 300_000)):
         e = sub.add_parser(env_id, help=f"PPO on {env_id} for each controller and seed")

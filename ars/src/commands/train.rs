@@ -1,0 +1,161 @@
+//! `pmtg-ars train`: ARS iterations until the rollout budget, saving the run
+//! folder after each one, with a progress bar on a terminal and a line per
+//! iteration otherwise.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use super::{FileConfig, backend, fmt_eval, overrides_of, parse_output, read_file_config, say};
+use crate::policy::Output;
+use crate::trainer::TrainState;
+use pmtg_core::Overrides;
+use pmtg_core::config::parse_overrides;
+
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    /// Environment id.
+    #[arg(long, default_value = "minitaur")]
+    pub env: String,
+    /// Env config override KEY=VALUE (repeatable), e.g. --config v_max=0.8.
+    #[arg(long = "config", value_name = "KEY=VALUE")]
+    pub config: Vec<String>,
+    /// Minitaur domain randomisation, per episode from its seed:
+    /// KEY=LOW:HIGH,... for friction, mass_scale, motor_strength, latency,
+    /// imu_noise, ground_contact_frequency, self_contact_frequency (e.g. friction=0.6:1.2,latency=0:0.02).
+    #[arg(long, value_name = "SPEC")]
+    pub randomize: Option<String>,
+    /// A TOML file with optional [hyper] (ARS settings) and [env] (config) tables;
+    /// command-line flags override it.
+    #[arg(long)]
+    pub config_file: Option<PathBuf>,
+    /// Directions per iteration (default 8).
+    #[arg(long)]
+    pub directions: Option<usize>,
+    /// Directions used in each update (default 4).
+    #[arg(long)]
+    pub top: Option<usize>,
+    /// Step size (default 0.02).
+    #[arg(long)]
+    pub step_size: Option<f64>,
+    /// Exploration noise std (default 0.03).
+    #[arg(long)]
+    pub noise: Option<f64>,
+    /// Run seed (default 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Training rollout budget (default 1000).
+    #[arg(long)]
+    pub max_rollouts: Option<usize>,
+    /// Policy output mapping: clip or tanh (default clip).
+    #[arg(long, value_parser = parse_output)]
+    pub output: Option<Output>,
+    /// Run folder: policy.json (the latest), best-policy.json (the best evaluation's), state.json
+    /// and curve.csv, rewritten after every iteration.
+    #[arg(long, default_value = "runs/ars")]
+    pub out: PathBuf,
+    /// Continue the run in --out from its state.json.
+    #[arg(long)]
+    pub resume: bool,
+    /// A pmtg-server to run rollouts on (repeatable); none: in-process.
+    #[arg(long)]
+    pub target: Vec<String>,
+    /// Stop after this many iterations in this invocation (to test resuming).
+    #[arg(long, hide = true)]
+    pub stop_after: Option<usize>,
+}
+
+/// Trains (or resumes) the run in `a.out`.
+pub fn run(a: TrainArgs) -> Result<(), String> {
+    std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
+    let state_path = a.out.join("state.json");
+    let (mut state, mut backend) = if a.resume {
+        let text =
+            std::fs::read_to_string(&state_path).map_err(|e| format!("--resume: {}: {e}", state_path.display()))?;
+        let state: TrainState = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", state_path.display()))?;
+        let b = backend(&a.target, &state.env, &overrides_of(&state.config))?;
+        say(&format!("resuming {} at iteration {} ({} rollouts)", a.out.display(), state.iteration, state.rollouts));
+        (state, b)
+    } else {
+        if state_path.exists() {
+            return Err(format!("{} already holds a run: pass --resume, or choose another --out", a.out.display()));
+        }
+        let file = match &a.config_file {
+            Some(p) => read_file_config(p)?,
+            None => FileConfig::default(),
+        };
+        let mut hyper = file.hyper.unwrap_or_default();
+        macro_rules! set {
+            ($($f:ident),*) => { $( if let Some(v) = a.$f { hyper.$f = v; } )* };
+        }
+        set!(directions, top, step_size, noise, seed, max_rollouts, output);
+        hyper.validate()?;
+        let mut overrides: Overrides = file.env.unwrap_or_default();
+        parse_overrides(&a.config, "--config", &mut overrides)?;
+        if let Some(spec) = &a.randomize {
+            overrides.extend(pmtg_envs::minitaur::env::randomize_overrides(spec)?);
+        }
+        let b = backend(&a.target, &a.env, &overrides)?;
+        (TrainState::new(hyper, &a.env, b.as_ref()), b)
+    };
+    let where_ = if a.target.is_empty() { "in-process".to_owned() } else { format!("on {}", a.target.join(", ")) };
+    say(&format!(
+        "training {} ({} inputs x {} outputs = {} weights) {where_}: {} directions, top {}, step {}, noise {}, seed {}, budget {} rollouts",
+        state.env,
+        state.inputs,
+        state.outputs,
+        state.weights.len(),
+        state.hyper.directions,
+        state.hyper.top,
+        state.hyper.step_size,
+        state.hyper.noise,
+        state.hyper.seed,
+        state.hyper.max_rollouts
+    ));
+    let bar = indicatif::ProgressBar::new(state.hyper.max_rollouts as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} rollouts {msg}")
+            .map_err(|e| e.to_string())?
+            .progress_chars("=> "),
+    );
+    bar.set_position(state.rollouts as u64);
+    let tty = std::io::stderr().is_terminal();
+    let done_here_start = (state.rollouts, state.curve.last().map_or(0, |r| r.control_steps));
+    let start = Instant::now();
+    let wall0 = state.curve.last().map_or(0.0, |r| r.wall_seconds);
+    let mut done_here = 0;
+    while !state.finished() && a.stop_after.is_none_or(|n| done_here < n) {
+        let mut row = state.iterate(backend.as_mut(), wall0 + start.elapsed().as_secs_f64())?;
+        // The wall time at the end of the iteration (iterate got its start).
+        row.wall_seconds = wall0 + start.elapsed().as_secs_f64();
+        if let Some(last) = state.curve.last_mut() {
+            last.wall_seconds = row.wall_seconds;
+        }
+        state.save(&a.out)?;
+        done_here += 1;
+        let best = state.curve.iter().map(|r| r.eval.ret).fold(f64::NEG_INFINITY, f64::max);
+        let msg =
+            format!("iter {} mean {:.2} {} best eval {best:.2}", row.iteration, row.mean_return, fmt_eval(&row.eval));
+        bar.set_position(state.rollouts as u64);
+        if tty {
+            bar.set_message(msg);
+        } else {
+            say(&format!("{} rollouts: {msg}", state.rollouts));
+        }
+    }
+    bar.finish_and_clear();
+    let last = state.curve.last();
+    let secs = start.elapsed().as_secs_f64();
+    let (r0, s0) = (done_here_start.0, done_here_start.1);
+    let steps = last.map_or(0, |r| r.control_steps) - s0;
+    say(&format!(
+        "done: {} iterations, {} rollouts in {secs:.1} s this run ({:.2} rollouts/s, {:.0} control steps/s of training rollouts); {}; wrote {}",
+        state.iteration,
+        state.rollouts,
+        (state.rollouts - r0) as f64 / secs,
+        steps as f64 / secs,
+        last.map_or("no evaluation".into(), |r| fmt_eval(&r.eval)),
+        a.out.join("policy.json").display()
+    ));
+    Ok(())
+}

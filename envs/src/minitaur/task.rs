@@ -1,0 +1,136 @@
+//! The paper's task (section 4, "Training"): the target-speed profile, the
+//! reward, and the random pushes, parsed once from the config. No physics:
+//! the env asks it what the target is at a time, what a speed earns, and
+//! which force acts on the chassis.
+
+use std::f64::consts::TAU;
+
+use pmtg_core::config::Config;
+use pmtg_core::error::EnvError;
+use pmtg_core::rng::Rng;
+
+use super::settings::invalid;
+
+/// The speed profile, the reward's width and the push distribution.
+#[derive(Debug, Clone)]
+pub struct Task {
+    /// Largest target speed (m/s).
+    pub v_max: f64,
+    /// The reward's width (m/s): `sigma_ratio * v_max`.
+    pub sigma: f64,
+    /// Episode length (s).
+    pub episode: f64,
+    /// `ramp_up_start`, `ramp_up_end`, `ramp_down_start`, `ramp_down_end` (fractions of the episode).
+    pub knots: [f64; 4],
+    /// Random pushes on or off.
+    pub pushes: bool,
+    /// Pushes per episode.
+    pub push_count: usize,
+    /// Largest vertical push force (N, either sign).
+    pub push_vertical: f64,
+    /// Largest horizontal push force (N, random direction).
+    pub push_horizontal: f64,
+    /// Push duration range (s).
+    pub push_duration: (f64, f64),
+}
+
+/// One push: a constant force on the chassis over `[start, end)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Push {
+    /// Start time (s).
+    pub start: f64,
+    /// End time (s).
+    pub end: f64,
+    /// World-frame force (N).
+    pub force: [f64; 3],
+}
+
+impl Task {
+    /// The task of a resolved `minitaur` config; refuses decreasing knots and
+    /// a push duration range that is upside down, naming the key.
+    pub fn from_config(c: &Config) -> Result<Self, EnvError> {
+        let knots = [
+            c.number("ramp_up_start"),
+            c.number("ramp_up_end"),
+            c.number("ramp_down_start"),
+            c.number("ramp_down_end"),
+        ];
+        let names = ["ramp_up_start", "ramp_up_end", "ramp_down_start", "ramp_down_end"];
+        for k in 1..4 {
+            if knots[k] < knots[k - 1] {
+                return Err(invalid(
+                    names[k],
+                    format!("{} is before {} = {}; the knots must not decrease", knots[k], names[k - 1], knots[k - 1]),
+                ));
+            }
+        }
+        let (dmin, dmax) = (c.number("push_duration_min"), c.number("push_duration_max"));
+        if dmax < dmin {
+            return Err(invalid("push_duration_max", format!("{dmax} is below push_duration_min = {dmin}")));
+        }
+        let v_max = c.number("v_max");
+        Ok(Self {
+            v_max,
+            sigma: c.number("sigma_ratio") * v_max,
+            episode: c.number("episode_seconds"),
+            knots,
+            pushes: c.flag("pushes"),
+            push_count: c.integer("push_count") as usize,
+            push_vertical: c.number("push_vertical_max"),
+            push_horizontal: c.number("push_horizontal_max"),
+            push_duration: (dmin, dmax),
+        })
+    }
+
+    /// The target speed at episode time `t`: 0, a linear ramp to `v_max`, a
+    /// hold, a linear ramp back to 0.
+    pub fn target_speed(&self, t: f64) -> f64 {
+        let k = self.knots.map(|f| f * self.episode);
+        let ramp = |a: f64, b: f64| {
+            if b > a {
+                ((t - a) / (b - a)).clamp(0.0, 1.0)
+            } else if t >= a {
+                1.0
+            } else {
+                0.0
+            }
+        };
+        self.v_max * (ramp(k[0], k[1]) - ramp(k[2], k[3]))
+    }
+
+    /// The reward for forward speed `v` at target `v_t`: `v_max exp(-(v - v_t)^2 / (2 sigma^2))`.
+    pub fn reward(&self, v: f64, v_t: f64) -> f64 {
+        self.v_max * (-(v - v_t).powi(2) / (2.0 * self.sigma * self.sigma)).exp()
+    }
+
+    /// This episode's pushes into `out` (cleared first), sorted by start; five
+    /// draws per push from `rng` (start, duration, direction, horizontal and
+    /// vertical force), none when pushes are off.
+    pub fn sample_pushes(&self, rng: &mut Rng, out: &mut Vec<Push>) {
+        out.clear();
+        if !self.pushes {
+            return;
+        }
+        for _ in 0..self.push_count {
+            let start = rng.range(0.0, self.episode);
+            let duration = rng.range(self.push_duration.0, self.push_duration.1);
+            let angle = rng.range(0.0, TAU);
+            let horizontal = rng.range(0.0, self.push_horizontal);
+            let vertical = rng.range(-self.push_vertical, self.push_vertical);
+            let force = [horizontal * angle.cos(), horizontal * angle.sin(), vertical];
+            out.push(Push { start, end: start + duration, force });
+        }
+        out.sort_by(|a, b| a.start.total_cmp(&b.start));
+    }
+}
+
+/// The sum of the pushes acting at time `t`.
+pub fn push_at(pushes: &[Push], t: f64) -> [f64; 3] {
+    let mut f = [0.0; 3];
+    for p in pushes.iter().filter(|p| t >= p.start && t < p.end) {
+        for (a, b) in f.iter_mut().zip(p.force) {
+            *a += b;
+        }
+    }
+    f
+}
