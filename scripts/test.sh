@@ -6,7 +6,14 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-step() { printf '\n==> %s\n' "$*"; }
+# Each step says when it starts (minutes since the start); about 30 minutes
+# on a fresh 2-core machine, most of it first builds (README.md).
+T0=$(date +%s)
+step() { printf '\n==> [%s min] %s\n' "$(( ($(date +%s) - T0) / 60 ))" "$*"; }
+# pip, showing what it fetches and builds as it goes; a failed install fails the script (pipefail).
+pip_install() {
+  "$@" --progress-bar off 2>&1 | { grep --line-buffered -E "^(Collecting|Building wheel|Successfully|ERROR)" || true; }
+}
 
 step "rustfmt"
 cargo fmt --all -- --check
@@ -21,14 +28,19 @@ step "cargo test"
 cargo test --workspace --locked
 
 step "load test: 64 clients on one server, trajectories checked against each client stepped alone"
-cargo run --locked -q -p pmtg-server --bin pmtg-load -- --clients 1,2,4,64
+cargo build --locked -p pmtg-server --bin pmtg-load
+./target/debug/pmtg-load --clients 1,2,4,64
 
 # cargo-fuzz on the stable toolchain: RUSTC_BOOTSTRAP lets it pass its -Z
 # flags; without a sanitizer (-s none) libFuzzer still finds panics, which
 # is what a memory-safe target can do wrong. PMTG_SKIP_FUZZ=1 skips it.
 if [ "${PMTG_SKIP_FUZZ:-0}" != "1" ]; then
   step "fuzz: request decoding and validation for ${PMTG_FUZZ_SECONDS:-60} s"
-  command -v cargo-fuzz >/dev/null || cargo install --locked cargo-fuzz
+  # cargo-fuzz pinned; its first build of the target takes about 8 minutes.
+  if [ "$(cargo fuzz --version 2>/dev/null)" != "cargo-fuzz 0.13.2" ]; then
+    cargo install --locked cargo-fuzz --version 0.13.2
+  fi
+  (cd fuzz && RUSTC_BOOTSTRAP=1 cargo fuzz build -s none requests)
   (cd fuzz && RUSTC_BOOTSTRAP=1 cargo fuzz run -s none requests -- \
     -max_total_time="${PMTG_FUZZ_SECONDS:-60}" -rss_limit_mb=4096 -print_final_stats=1 2>&1 | tail -n 15)
 fi
@@ -39,7 +51,8 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet "./client-py[test]"
+echo "installing the client and its test extra (builds the native transport: a few minutes the first time)"
+pip_install .venv/bin/python -m pip install "./client-py[test]"
 
 cargo build --locked -p pmtg-server --bin pmtg-server
 export PMTG_SERVER_BIN="$PWD/target/debug/pmtg-server"
@@ -59,7 +72,8 @@ if [ "${PMTG_SKIP_REFERENCE:-0}" != "1" ]; then
     "$PY" -m venv .venv-ref
   fi
   .venv-ref/bin/python -m pip install --quiet --upgrade pip
-  .venv-ref/bin/python -m pip install --quiet -r reference/requirements.txt
+  echo "installing pybullet 3.2.7 (a 100 MB wheel)"
+  pip_install .venv-ref/bin/python -m pip install -r reference/requirements.txt
   cargo build --locked -p pmtg-fidelity
   step "pytest (reference/: the cross-simulator suite, about 1.5 min)"
   (cd reference && PMTG_FIDELITY_BIN="$PWD/../target/debug/pmtg-fidelity" \
@@ -75,7 +89,8 @@ if [ "${PMTG_SKIP_SB3:-0}" != "1" ]; then
     "$PY" -m venv .venv-train
   fi
   .venv-train/bin/python -m pip install --quiet --upgrade pip
-  .venv-train/bin/python -m pip install --quiet "./client-py[sb3,test]" "./training[test]"
+  echo "installing stable-baselines3 and torch (about 5 GB, a few minutes the first time)"
+  pip_install .venv-train/bin/python -m pip install "./client-py[sb3,test]" "./training[test]"
   step "pytest (client-py SB3 adapter, training/)"
   (cd client-py && ../.venv-train/bin/python -m pytest -q -p no:cacheprovider tests/test_sb3.py)
   (cd training && ../.venv-train/bin/python -m pytest -q -p no:cacheprovider tests)

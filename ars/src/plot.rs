@@ -157,7 +157,8 @@ pub fn lines(
     ys: &[(&str, Vec<f64>)],
 ) -> Result<(), String> {
     register_font();
-    let x1 = x.iter().copied().fold(f64::NEG_INFINITY, f64::max).max(1e-6);
+    let x0 = x.iter().copied().fold(f64::INFINITY, f64::min);
+    let x1 = x.iter().copied().fold(f64::NEG_INFINITY, f64::max).max(x0 + 1e-6);
     let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in ys.iter().flat_map(|(_, v)| v) {
         y0 = y0.min(*v);
@@ -175,7 +176,7 @@ pub fn lines(
         .margin(14)
         .x_label_area_size(40)
         .y_label_area_size(64)
-        .build_cartesian_2d(0.0..x1, (y0 - pad)..(y1 + pad))
+        .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
         .map_err(|x| e(&x))?;
     chart.configure_mesh().x_desc(x_desc).y_desc(y_desc).label_style(("sans-serif", 14)).draw().map_err(|x| e(&x))?;
     for (i, (name, v)) in ys.iter().enumerate() {

@@ -42,7 +42,7 @@ def test_action_errors_name_shape_index_and_bound(target):
     with pytest.raises(FailedPreconditionError, match="before reset"):
         env.step(np.zeros(4))
     env.reset()
-    with pytest.raises(InvalidArgumentError, match=r"\[1, 4\]"):
+    with pytest.raises(InvalidArgumentError, match=r"env.step\(action\): shape \(3,\), expected \(4,\)"):
         env.step(np.zeros(3))
     with pytest.raises(InvalidArgumentError, match="not finite"):
         env.step(np.array([0, np.nan, 0, 0]))
@@ -91,3 +91,45 @@ def test_server_gone_mid_session_raises_instead_of_hanging():
         env.step(np.zeros(4))
     assert time.monotonic() - start < 10
     env.close()
+
+
+def test_mistakes_a_new_user_makes_get_errors_in_gymnasium_terms(target):
+    """Each is refused before the server sees it, the same on both transports,
+    naming the call and the shape or bound (no numpy reshape or protobuf
+    range error leaks out)."""
+    with pytest.raises(InvalidArgumentError, match="num_envs: 0"):
+        pmtg_client.make_vec("figure-eight", 0, target=target)
+    env = pmtg_client.make("figure-eight", target=target, seed=0, episode_steps=2)
+    with pytest.raises(FailedPreconditionError, match=r"env.step\(\) before the first env.reset\(\)"):
+        env.step(np.zeros(4))
+    with pytest.raises(InvalidArgumentError, match=r"env.reset\(seed=...\): 18446744073709551616 is outside"):
+        env.reset(seed=2**64)
+    with pytest.raises(InvalidArgumentError, match="is not an integer seed"):
+        env.reset(seed=1.5)
+    env.reset(seed=2**64 - 1)
+    with pytest.raises(InvalidArgumentError, match=r"shape \(2, 2\), expected \(4,\)"):
+        env.step(np.zeros((2, 2)))
+    with pytest.raises(InvalidArgumentError, match=r"None, expected float32 \(4,\)"):
+        env.step(None)
+    with pytest.raises(InvalidArgumentError, match=r"shape \(\), expected \(4,\)"):
+        env.step(0.0)
+    with pytest.raises(InvalidArgumentError, match="cannot be read as float32"):
+        env.step("left")
+    env.step(np.zeros(4))
+    env.step(np.zeros(4))
+    with pytest.raises(FailedPreconditionError, match=r"after the episode ended .* call env.reset\(\) first"):
+        env.step(np.zeros(4))
+    env.close()
+    with pytest.raises(pmtg_client.SessionClosedError, match=r"env.step\(\): this env is closed"):
+        env.step(np.zeros(4))
+    with pytest.raises(NotFoundError):  # SessionClosedError is a NotFoundError
+        env.reset()
+    venv = pmtg_client.make_vec("figure-eight", 2, target=target, seed=0)
+    venv.reset(seed=[1, 2])
+    with pytest.raises(InvalidArgumentError, match=r"envs.step\(actions\): shape \(4,\), expected \(2, 4\)"):
+        venv.step(np.zeros(4))
+    with pytest.raises(InvalidArgumentError, match="3 seeds for 2 envs"):
+        venv.reset(seed=[1, 2, 3])
+    venv.close()
+    with pytest.raises(pmtg_client.SessionClosedError):
+        venv.step(np.zeros((2, 4)))

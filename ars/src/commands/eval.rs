@@ -80,32 +80,56 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
     let dt = b.spec().control_dt;
     let t: Vec<f64> = (1..=rows.len()).map(|k| k as f64 * dt).collect();
     let mut figures = Vec::new();
-    let mut figure = |name: &str, title: &str, y: &str, wanted: &[(&str, &str)]| -> Result<(), String> {
-        let series: Vec<(&str, Vec<f64>)> =
-            wanted.iter().filter_map(|(k, label)| col(k).map(|v| (*label, v))).collect();
-        if series.len() == wanted.len() && !t.is_empty() {
-            crate::plot::lines(&a.out.join(name), title, "time (s)", y, &t, &series)?;
+    // One figure: the wanted columns that exist, over the steps in `range`.
+    let mut figure = |name: &str,
+                      title: &str,
+                      y: &str,
+                      range: std::ops::Range<usize>,
+                      series: Vec<(&str, Vec<f64>)>|
+     -> Result<(), String> {
+        let range = range.start.min(t.len())..range.end.min(t.len());
+        if !series.is_empty() && !range.is_empty() {
+            let cut: Vec<(&str, Vec<f64>)> = series.into_iter().map(|(l, v)| (l, v[range.clone()].to_vec())).collect();
+            crate::plot::lines(&a.out.join(name), title, "time (s)", y, &t[range], &cut)?;
             figures.push(name.to_owned());
         }
         Ok(())
     };
-    figure(
-        "speed.png",
-        "Speed profile",
-        "forward speed (m/s)",
-        &[("target_speed", "desired"), ("forward_speed", "actual")],
-    )?;
-    figure(
-        "tg_params.png",
-        "TG parameters chosen by the policy",
-        "value",
-        &[
-            ("tg_frequency", "frequency (Hz)"),
-            ("tg_amplitude", "amplitude (rad)"),
-            ("tg_height", "walking height (rad)"),
-        ],
-    )?;
-    figure("swing.png", "Swing angle of the front-left leg", "swing (rad)", &[("swing_0", "swing_0")])?;
+    let all = 0..t.len();
+    if let (Some(target), Some(speed)) = (col("target_speed"), col("forward_speed")) {
+        // The 10 ms speed is noisy by nature (each step's displacement); its
+        // 0.5 s moving average is the line to read.
+        let window = ((0.5 / dt).round() as usize).max(1);
+        let smooth = moving_average(&speed, window);
+        let series = vec![("desired", target), ("actual (each control step)", speed), ("actual (0.5 s mean)", smooth)];
+        figure("speed.png", "Speed profile", "forward speed (m/s)", all.clone(), series)?;
+    }
+    if let Some(f) = col("tg_frequency") {
+        figure(
+            "tg_frequency.png",
+            "TG frequency chosen by the policy",
+            "frequency (Hz)",
+            all.clone(),
+            vec![("frequency", f)],
+        )?;
+    }
+    if let (Some(amp), Some(h)) = (col("tg_amplitude"), col("tg_height")) {
+        let series = vec![("amplitude", amp), ("walking height", h)];
+        figure("tg_params.png", "TG amplitude and walking height chosen by the policy", "rad", all.clone(), series)?;
+    }
+    if let Some(sw) = col("swing_0") {
+        // A few gait cycles in the middle of the episode, as the paper's figure shows.
+        let n = ((2.0 / dt).round() as usize).max(1);
+        let mid = t.len() / 2;
+        let window = mid.saturating_sub(n / 2)..mid + n / 2;
+        figure(
+            "swing.png",
+            "Swing angle of the front-left leg (2 s mid-episode)",
+            "swing (rad)",
+            window,
+            vec![("swing_0", sw)],
+        )?;
+    }
     if animate && !rows.is_empty() {
         crate::animate::animate(&a.out.join("episode.gif"), keys, rows, dt, a.gif_every)?;
         figures.push("episode.gif".into());
@@ -114,4 +138,28 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
     write_atomic(&a.out.join("summary.json"), summary.as_bytes())?;
     say(&format!("{}; wrote {}, trace.csv {}", fmt_eval(&e), a.out.join("summary.json").display(), figures.join(" ")));
     Ok(())
+}
+
+/// The centred moving average of `v` over `window` samples (shorter at the ends).
+fn moving_average(v: &[f64], window: usize) -> Vec<f64> {
+    let half = window / 2;
+    let mut prefix = vec![0.0; v.len() + 1];
+    for (i, x) in v.iter().enumerate() {
+        prefix[i + 1] = prefix[i] + x;
+    }
+    (0..v.len())
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(half), (i + half + 1).min(v.len()));
+            (prefix[b] - prefix[a]) / (b - a) as f64
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_moving_average_is_centred_and_keeps_a_constant() {
+        assert_eq!(super::moving_average(&[2.0; 5], 3), vec![2.0; 5]);
+        assert_eq!(super::moving_average(&[0.0, 3.0, 0.0], 3), vec![1.5, 1.0, 1.5]);
+    }
 }

@@ -114,7 +114,7 @@ pub fn run(a: TrainArgs) -> Result<(), String> {
     ));
     let bar = indicatif::ProgressBar::new(state.hyper.max_rollouts as u64);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} rollouts {msg}")
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} rollouts, ETA {eta} {msg}")
             .map_err(|e| e.to_string())?
             .progress_chars("=> "),
     );
@@ -124,6 +124,8 @@ pub fn run(a: TrainArgs) -> Result<(), String> {
     let start = Instant::now();
     let wall0 = state.curve.last().map_or(0.0, |r| r.wall_seconds);
     let mut done_here = 0;
+    let bar_speed = success_bar(&state);
+    let mut first_met = state.curve.iter().find(|r| meets(&r.eval, bar_speed)).map(|r| r.rollouts);
     while !state.finished() && a.stop_after.is_none_or(|n| done_here < n) {
         let mut row = state.iterate(backend.as_mut(), wall0 + start.elapsed().as_secs_f64())?;
         // The wall time at the end of the iteration (iterate got its start).
@@ -134,13 +136,30 @@ pub fn run(a: TrainArgs) -> Result<(), String> {
         state.save(&a.out)?;
         done_here += 1;
         let best = state.curve.iter().map(|r| r.eval.ret).fold(f64::NEG_INFINITY, f64::max);
-        let msg =
-            format!("iter {} mean {:.2} {} best eval {best:.2}", row.iteration, row.mean_return, fmt_eval(&row.eval));
+        let verdict = match bar_speed {
+            Some(b) if meets(&row.eval, Some(b)) => format!(" [meets the bar: no fall, speed error <= {b:.3}]"),
+            Some(b) => format!(" [bar not met: needs no fall and speed error <= {b:.3}]"),
+            None => String::new(),
+        };
+        if first_met.is_none() && meets(&row.eval, bar_speed) {
+            first_met = Some(state.rollouts);
+        }
+        let msg = format!(
+            "iter {} mean {:.2} {}{verdict} best eval {best:.2}",
+            row.iteration,
+            row.mean_return,
+            fmt_eval(&row.eval)
+        );
         bar.set_position(state.rollouts as u64);
+        let done_rollouts = (state.rollouts - done_here_start.0) as f64;
+        let left = state.hyper.max_rollouts.saturating_sub(state.rollouts) as f64;
+        let eta = start.elapsed().as_secs_f64() / done_rollouts.max(1.0) * left;
+        let line = format!("{} rollouts: {msg}; ETA {eta:.0} s", state.rollouts);
         if tty {
-            bar.set_message(msg);
+            // Above the bar, so the history stays on the terminal.
+            bar.println(line);
         } else {
-            say(&format!("{} rollouts: {msg}", state.rollouts));
+            say(&line);
         }
     }
     bar.finish_and_clear();
@@ -157,5 +176,27 @@ pub fn run(a: TrainArgs) -> Result<(), String> {
         last.map_or("no evaluation".into(), |r| fmt_eval(&r.eval)),
         a.out.join("policy.json").display()
     ));
+    if let Some(b) = bar_speed {
+        say(&match first_met {
+            Some(n) => format!("success bar (no fall, speed error <= {b:.3} m/s) first met at {n} rollouts"),
+            None => {
+                format!("success bar (no fall, speed error <= {b:.3} m/s) not met within {} rollouts", state.rollouts)
+            }
+        });
+    }
     Ok(())
+}
+
+/// The paper's success bar for speed tracking: an evaluation episode with no
+/// fall and a mean speed error of at most `0.2 v_max` (0.08 m/s at the slow
+/// walk's 0.4), for envs that have a `v_max`.
+fn success_bar(state: &TrainState) -> Option<f64> {
+    match state.config.values().get("v_max") {
+        Some(pmtg_core::Value::Number(v)) => Some(0.2 * v),
+        _ => None,
+    }
+}
+
+fn meets(e: &crate::trainer::Eval, bar: Option<f64>) -> bool {
+    matches!((bar, e.mean_abs_speed_error), (Some(b), Some(err)) if !e.fell && err <= b)
 }

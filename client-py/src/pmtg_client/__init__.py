@@ -15,14 +15,14 @@ from .connection import DEFAULT_TARGET, PROTOCOL_VERSION, Connection, EnvInfo, E
 from .env import PmtgEnv, PmtgVectorEnv
 from .errors import (DeadlineExceededError, FailedPreconditionError, InternalServerError, InvalidArgumentError,
                      NotFoundError, PmtgError, ProtocolError, ResourceExhaustedError, ServerUnavailableError,
-                     UnauthenticatedError)
+                     SessionClosedError, UnauthenticatedError)
 from .server import LocalServer, find_server_binary
 
 __all__ = [
     "DEFAULT_TARGET", "PROTOCOL_VERSION", "Connection", "DeadlineExceededError", "EnvInfo", "EnvSpec",
     "FailedPreconditionError", "InternalServerError", "InvalidArgumentError", "LocalServer", "NotFoundError",
     "PmtgEnv", "PmtgError", "PmtgVectorEnv", "ProtocolError", "ResourceExhaustedError", "ServerUnavailableError",
-    "Session", "StepResult", "UnauthenticatedError", "errors", "find_server_binary", "make", "make_sb3_vec_env", "make_vec", "randomize_config",
+    "Session", "SessionClosedError", "StepResult", "UnauthenticatedError", "errors", "find_server_binary", "make", "make_sb3_vec_env", "make_vec", "randomize_config",
 ]
 
 

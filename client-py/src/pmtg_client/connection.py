@@ -62,6 +62,29 @@ def _flags(data: bytes, rows: int) -> np.ndarray:
     return arr.astype(bool)
 
 
+def check_seed(name: str, seed: Any) -> int:
+    """A seed as the wire carries it (uint64), or InvalidArgumentError naming it."""
+    if isinstance(seed, (bool, float)) or not isinstance(seed, (int, np.integer)):
+        raise errors.InvalidArgumentError(f"{name}: {seed!r} is not an integer seed")
+    if not 0 <= int(seed) < 2**64:
+        raise errors.InvalidArgumentError(f"{name}: {seed} is outside [0, 2**64 - 1]")
+    return int(seed)
+
+
+def as_actions(actions: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """`actions` as contiguous little-endian float32 of exactly `shape` (no
+    silent reshape), or InvalidArgumentError naming `name` and both shapes."""
+    if actions is None:
+        raise errors.InvalidArgumentError(f"{name}: None, expected float32 {shape}")
+    try:
+        a = np.asarray(actions, dtype="<f4")
+    except (TypeError, ValueError) as e:
+        raise errors.InvalidArgumentError(f"{name}: {actions!r} cannot be read as float32 {shape}: {e}") from None
+    if a.shape != shape:
+        raise errors.InvalidArgumentError(f"{name}: shape {a.shape}, expected {shape}")
+    return np.ascontiguousarray(a)
+
+
 @dataclasses.dataclass(frozen=True)
 class TensorSpec:
     """Bounds and element names of a flat float32 vector."""
@@ -146,23 +169,35 @@ class Session:
         self.autoreset_mode = {v: k for k, v in _AUTORESET.items()}[resp.autoreset_mode]
         self.closed = False
 
+    def _check_open(self, call: str) -> None:
+        if self.closed:
+            raise errors.SessionClosedError(f"{call}: no open session {self.id}: this client closed it "
+                                            "(close() was called); create a new one")
+
     def reset(self, seed: int | None = None, seeds: Sequence[int] | None = None,
               mask: Sequence[bool] | np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Resets (all copies, or those in `mask`); returns observations [n, obs_dim] and infos [n, info_dim]."""
+        self._check_open("reset")
         req = pb.ResetRequest(session_id=self.id)
         if seed is not None:
-            req.seed = int(seed)
+            req.seed = check_seed("seed", seed)
         if seeds is not None:
-            req.seeds.extend(int(s) for s in seeds)
+            if len(seeds) != self.num_envs:
+                raise errors.InvalidArgumentError(f"seeds: {len(seeds)} seeds for {self.num_envs} env copies")
+            req.seeds.extend(check_seed(f"seeds[{i}]", s) for i, s in enumerate(seeds))
         if mask is not None:
-            req.reset_mask = np.asarray(mask, dtype=bool).astype(np.uint8).tobytes()
+            m = np.asarray(mask, dtype=bool)
+            if m.shape != (self.num_envs,):
+                raise errors.InvalidArgumentError(f"mask: shape {m.shape}, expected ({self.num_envs},)")
+            req.reset_mask = m.astype(np.uint8).tobytes()
         r = self._conn.call("Reset", req)
         n = self.num_envs
         return (_f32(r.observations, n, self.spec.observation.dim), _f32(r.infos, n, len(self.spec.info_keys)))
 
     def step(self, actions: np.ndarray) -> StepResult:
         """Steps every copy; `actions` is float32 [num_envs, action_dim]."""
-        a = np.ascontiguousarray(actions, dtype="<f4")
+        self._check_open("step")
+        a = as_actions(actions, (self.num_envs, self.spec.action.dim), "actions")
         r = self._conn.call("Step", pb.StepRequest(session_id=self.id, actions=a.tobytes()))
         n, od, ik = self.num_envs, self.spec.observation.dim, len(self.spec.info_keys)
         return StepResult(
@@ -367,12 +402,14 @@ class Connection:
         """Creates a session of `num_envs` copies."""
         if autoreset not in _AUTORESET:
             raise ValueError(f"autoreset: {autoreset!r} is not one of {sorted(_AUTORESET)}")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise errors.InvalidArgumentError(f"num_envs: {num_envs!r}; a session needs at least 1 env copy")
         req = pb.CreateSessionRequest(env_id=env_id, num_envs=int(num_envs), autoreset_mode=_AUTORESET[autoreset],
                                       client_protocol_version=PROTOCOL_VERSION)
         if seed is not None:
-            req.seed = int(seed)
+            req.seed = check_seed("seed", seed)
         if seeds is not None:
-            req.seeds.extend(int(s) for s in seeds)
+            req.seeds.extend(check_seed(f"seeds[{i}]", s) for i, s in enumerate(seeds))
         for k, v in (config or {}).items():
             req.config[k].CopyFrom(_config_value(k, v))
         return Session(self, self.call("CreateSession", req))

@@ -9,7 +9,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .connection import DEFAULT_TARGET, Connection, EnvSpec, Session
+from . import errors
+from .connection import DEFAULT_TARGET, Connection, EnvSpec, Session, as_actions, check_seed
 
 
 def box(spec_low: np.ndarray, spec_high: np.ndarray) -> gym.spaces.Box:
@@ -22,8 +23,26 @@ def info_dict(keys: tuple[str, ...], row: np.ndarray) -> dict[str, float]:
     return {k: float(v) for k, v in zip(keys, row)}
 
 
+def _in_gym_terms(e: errors.PmtgError, call: str, reset: str) -> errors.PmtgError:
+    """The server's refusal of a step, said in Gymnasium's terms (`reset`
+    names the call that fixes it); the server's own words follow."""
+    text = str(e)
+    if isinstance(e, errors.FailedPreconditionError) and "before reset" in text:
+        hint = f"{call} before the first {reset}: call {reset} first"
+    elif isinstance(e, errors.FailedPreconditionError) and "ended its episode" in text:
+        hint = f"{call} after the episode ended (terminated or truncated): call {reset} first"
+    else:
+        return e
+    return type(e)(f"{hint} (server: {text})", e.code)
+
+
 class _Remote:
     """Owns (or borrows) a connection and one session."""
+
+    def _check_open(self, call: str) -> None:
+        session = getattr(self, "_session", None)
+        if session is None or session.closed:
+            raise errors.SessionClosedError(f"{call}: this env is closed (env.close() was called); make a new one")
 
     def _open(self, env_id: str, num_envs: int, target: str, seed: int | None, timeout: float,
               connection: Connection | None, autoreset: str, config: dict[str, Any]) -> Session:
@@ -71,13 +90,20 @@ class PmtgEnv(_Remote, gym.Env):
         return info_dict(self._keys, row)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        self._check_open("env.reset()")
+        if seed is not None:
+            check_seed("env.reset(seed=...)", seed)
         super().reset(seed=seed)
         obs, infos = self._session.reset(seed=seed)
         return obs[0], self._info(infos[0])
 
     def step(self, action: Any):
-        a = np.asarray(action, dtype=np.float32).reshape(1, -1)
-        r = self._session.step(a)
+        self._check_open("env.step()")
+        a = as_actions(action, self.action_space.shape, "env.step(action)")
+        try:
+            r = self._session.step(a.reshape(1, -1))
+        except errors.FailedPreconditionError as e:
+            raise _in_gym_terms(e, "env.step()", "env.reset()") from None
         return (r.observations[0], float(r.rewards[0]), bool(r.terminated[0]), bool(r.truncated[0]),
                 self._info(r.infos[0]))
 
@@ -99,6 +125,8 @@ class PmtgVectorEnv(_Remote, VectorEnv):
                  **config: Any):
         if autoreset_mode not in ("next_step", "same_step"):
             raise ValueError(f"autoreset_mode: {autoreset_mode!r} is not 'next_step' or 'same_step'")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise errors.InvalidArgumentError(f"num_envs: {num_envs!r}; a vector env needs at least 1 env copy")
         self._session = self._open(env_id, num_envs, target, seed, timeout, connection, autoreset_mode, config)
         self.env_id = env_id
         self.num_envs = num_envs
@@ -125,7 +153,16 @@ class PmtgVectorEnv(_Remote, VectorEnv):
         return out
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
+        self._check_open("envs.reset()")
+        if isinstance(seed, (list, tuple, np.ndarray)):
+            if len(seed) != self.num_envs:
+                raise errors.InvalidArgumentError(f"envs.reset(seed=[...]): {len(seed)} seeds for {self.num_envs} envs")
+            for i, s in enumerate(seed):
+                check_seed(f"envs.reset(seed=[...])[{i}]", s)
+        elif seed is not None:
+            check_seed("envs.reset(seed=...)", seed)
+        # Gymnasium's own RNG takes one int: the first copy's seed.
+        super().reset(seed=int(seed[0]) if isinstance(seed, (list, tuple, np.ndarray)) else seed)
         if isinstance(seed, (list, tuple, np.ndarray)):
             obs, infos = self._session.reset(seeds=[int(s) for s in seed])
         else:
@@ -133,7 +170,12 @@ class PmtgVectorEnv(_Remote, VectorEnv):
         return obs, self._infos(infos)
 
     def step(self, actions: Any):
-        r = self._session.step(np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1))
+        self._check_open("envs.step()")
+        a = as_actions(actions, self.action_space.shape, "envs.step(actions)")
+        try:
+            r = self._session.step(a)
+        except errors.FailedPreconditionError as e:
+            raise _in_gym_terms(e, "envs.step()", "envs.reset()") from None
         infos = self._infos(r.infos)
         if r.final_observations is not None:
             ended = r.terminated | r.truncated

@@ -35,6 +35,11 @@ class NotFoundError(PmtgError, KeyError):
         return self.message
 
 
+class SessionClosedError(NotFoundError):
+    """A call on an env or session that this client has closed (on every
+    transport: the call never reaches the server)."""
+
+
 class FailedPreconditionError(PmtgError, RuntimeError):
     """The call is not valid now (step before reset, protocol mismatch, ...)."""
 

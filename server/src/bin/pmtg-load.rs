@@ -251,7 +251,11 @@ async fn small_client(target: &str, steps: usize) -> Result<Vec<Duration>, Strin
 
 #[allow(clippy::print_stdout)]
 fn main() -> std::process::ExitCode {
-    tracing_subscriber::fmt().with_writer(std::io::stderr).with_env_filter("warn").init();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_env_filter("warn")
+        .init();
     let args = Args::parse();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let kmax = args.clients.iter().copied().max().unwrap_or(1);
@@ -259,6 +263,11 @@ fn main() -> std::process::ExitCode {
         "pmtg-load: clients {:?}, {} figure-eight + {} minitaur steps each, {cores} cores",
         args.clients, args.fig_steps, args.minitaur_steps
     );
+    if cfg!(debug_assertions) {
+        println!(
+            "(a debug build: the isolation checks hold, the throughput figures are not benchmarks; `cargo run --release -p pmtg-server --bin pmtg-load` for those)"
+        );
+    }
 
     // Expected hashes, each client stepped alone in this process (all cores).
     let t = Instant::now();
