@@ -45,22 +45,37 @@ if [ "${PMTG_SKIP_FUZZ:-0}" != "1" ]; then
     -max_total_time="${PMTG_FUZZ_SECONDS:-60}" -rss_limit_mb=4096 -print_final_stats=1 2>&1 | tail -n 15)
 fi
 
-step "python venv and client"
 PY=${PYTHON:-python3}
+cargo build --locked -p pmtg-server --bin pmtg-server
+export PMTG_SERVER_BIN="$PWD/target/debug/pmtg-server"
+
+# The client as a Python-only user installs it: no Rust toolchain on PATH, a
+# fresh HOME (so nothing finds ~/.cargo or ~/.rustup); pip's own settings and
+# proxies pass through. It must install, and run on grpcio.
+step "python client on a Python-only machine (env -i, no cargo): install, then pytest on grpcio"
+rm -rf .venv-py
+"$PY" -m venv .venv-py
+PYONLY_HOME=$(mktemp -d)
+keep=$(env | grep -E '^(PIP_[A-Z_]*|https?_proxy|HTTPS?_PROXY|no_proxy|NO_PROXY)=' || true)
+t0=$(date +%s)
+# shellcheck disable=SC2086
+pip_install env -i PATH=/usr/local/bin:/usr/bin:/bin HOME="$PYONLY_HOME" $keep \
+  .venv-py/bin/python -m pip install "./client-py[test]"
+echo "python-only install: $(( $(date +%s) - t0 )) s"
+rm -rf "$PYONLY_HOME"
+.venv-py/bin/python -c 'import pmtg_client.connection as c; assert c._native_module() is None, "a native transport got installed"'
+(cd client-py && PMTG_TRANSPORT=grpcio ../.venv-py/bin/python -m pytest -q -p no:cacheprovider)
+
+step "python client with the native transport (client-py/native: maturin, Rust)"
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-echo "installing the client and its test extra (builds the native transport: a few minutes the first time)"
-pip_install .venv/bin/python -m pip install "./client-py[test]"
-
-cargo build --locked -p pmtg-server --bin pmtg-server
-export PMTG_SERVER_BIN="$PWD/target/debug/pmtg-server"
-# The whole client suite once per transport: the Rust extension and grpcio.
-for transport in native grpcio; do
-  step "pytest (client-py, transport=$transport)"
-  (cd client-py && PMTG_TRANSPORT=$transport ../.venv/bin/python -m pytest -q -p no:cacheprovider)
-done
+t0=$(date +%s)
+pip_install .venv/bin/python -m pip install "./client-py[test]" ./client-py/native
+echo "install with the native transport: $(( $(date +%s) - t0 )) s"
+step "pytest (client-py, transport=native)"
+(cd client-py && PMTG_TRANSPORT=native ../.venv/bin/python -m pytest -q -p no:cacheprovider)
 
 # The cross-simulator suite: this project's Minitaur against the reference,
 # pybullet 3.2.7's MinitaurGymEnv, in its own venv (.venv-ref; the client

@@ -95,3 +95,45 @@ def test_a_perfect_tracker_scores_near_zero(target):
         total += r
     assert total > -1e-3
     env.close()
+
+
+@pytest.mark.parametrize("env_id,controller", [("figure-eight", "pmtg"), ("figure-eight", "reactive"),
+                                               ("figure-eight", "reactive_time"), ("minitaur", "pmtg"),
+                                               ("minitaur", "reactive")])
+def test_check_env_passes_with_warnings_as_errors(target, env_id, controller):
+    """Gymnasium's own checker, plain, every warning an error (pytest's
+    filterwarnings = error): both the direct make() and gymnasium.make()."""
+    import warnings
+
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env
+
+    cfg = {"controller": controller, **({"episode_seconds": 0.5} if env_id == "minitaur" else {})}
+    for env in (pmtg_client.make(env_id, target=target, **cfg),
+                gym.make(pmtg_client.GYM_IDS[env_id], target=target, **cfg)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            check_env(env.unwrapped if isinstance(env, gym.Wrapper) else env)
+        env.close()
+
+
+def test_minitaur_actions_are_normalised_onto_the_physical_bounds(target):
+    env = pmtg_client.make("minitaur", target=target, seed=3, episode_seconds=0.2)
+    raw = pmtg_client.make("minitaur", target=target, seed=3, episode_seconds=0.2, normalize_actions=False)
+    assert env.action_space.low.min() == -1 and env.action_space.high.max() == 1
+    phys = env.physical_action_space
+    assert raw.action_space == phys and phys.high[0] == pytest.approx(0.3)
+    env.reset(seed=3)
+    raw.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        a = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+        p = (phys.low + (a.astype(np.float64) + 1) / 2 * (phys.high.astype(np.float64) - phys.low)).astype(np.float32)
+        o1, r1, *_ = env.step(a)
+        o2, r2, *_ = raw.step(np.clip(p, phys.low, phys.high))
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2
+    with pytest.raises(pmtg_client.InvalidArgumentError, match=r"element \(8,\) = 1.5 is outside the normalised"):
+        env.step(np.array([0] * 8 + [1.5, 0, 0], np.float32))
+    env.close()
+    raw.close()

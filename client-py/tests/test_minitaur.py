@@ -10,6 +10,7 @@ INFO = {"forward_speed", "target_speed", "tg_frequency", "tg_amplitude", "tg_hei
 
 
 def walk(n: int = 1) -> np.ndarray:
+    """Physical units (the envs below are made with normalize_actions=False)."""
     a = np.zeros((n, 11), np.float32)
     a[:, 8] = 0.5  # TG-only walk: the nominal gait, 0.5 Hz faster
     return a
@@ -17,7 +18,7 @@ def walk(n: int = 1) -> np.ndarray:
 
 def test_pmtg_minitaur_specs_and_info(target):
     env = pmtg_client.make("minitaur", target=target, seed=0, episode_seconds=0.3, pushes=False,
-                           tg_nominal_frequency=1.5)
+                           tg_nominal_frequency=1.5, normalize_actions=False)
     assert env.observation_space.shape == (7,) and env.action_space.shape == (11,)
     assert env.pmtg_spec.action.element_names[8:] == ("tg_frequency_delta", "tg_amplitude_delta", "tg_height_delta")
     obs, info = env.reset()
@@ -34,7 +35,8 @@ def test_reactive_minitaur_and_a_batch(target):
     env = pmtg_client.make("minitaur", target=target, controller="reactive", episode_seconds=0.1)
     assert env.observation_space.shape == (5,) and env.action_space.shape == (8,)
     env.close()
-    venv = pmtg_client.make_vec("minitaur", 2, target=target, seed=1, episode_seconds=0.05, autoreset_mode="same_step")
+    venv = pmtg_client.make_vec("minitaur", 2, target=target, seed=1, episode_seconds=0.05, autoreset_mode="same_step",
+                                normalize_actions=False)
     venv.reset()
     for _ in range(5):
         obs, rewards, term, trunc, infos = venv.step(walk(2))

@@ -10,7 +10,7 @@ out = {}
 with pmtg_client.LocalServer() as srv:
     for c in ["pmtg", "reactive"]:
         model = PPO.load(f"{sys.argv[1]}/{c}-seed0/model.zip", device="cpu")
-        env = pmtg_client.make("minitaur", target=srv.address, controller=c)
+        env = pmtg_client.make("minitaur", target=srv.address, controller=c, normalize_actions=False)
         rets, errs, falls = [], [], 0
         for s in [10000, 10001, 10002]:
             obs, _ = env.reset(seed=s)

@@ -211,7 +211,7 @@ impl Channel {
 }
 
 #[pymodule]
-fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+fn pmtg_client_native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Channel>()?;
     m.add("NativeRpcError", m.py().get_type::<NativeRpcError>())?;
     Ok(())

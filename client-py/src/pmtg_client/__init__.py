@@ -12,18 +12,21 @@ from typing import Any
 from . import errors
 from .config import randomize_config
 from .connection import DEFAULT_TARGET, PROTOCOL_VERSION, Connection, EnvInfo, EnvSpec, Session, StepResult
-from .env import PmtgEnv, PmtgVectorEnv
+from .env import GYM_IDS, PmtgEnv, PmtgVectorEnv, register_envs
 from .errors import (DeadlineExceededError, FailedPreconditionError, InternalServerError, InvalidArgumentError,
                      NotFoundError, PmtgError, ProtocolError, ResourceExhaustedError, ServerUnavailableError,
                      SessionClosedError, UnauthenticatedError)
 from .server import LocalServer, find_server_binary
 
 __all__ = [
-    "DEFAULT_TARGET", "PROTOCOL_VERSION", "Connection", "DeadlineExceededError", "EnvInfo", "EnvSpec",
+    "DEFAULT_TARGET", "GYM_IDS", "PROTOCOL_VERSION", "Connection", "DeadlineExceededError", "EnvInfo", "EnvSpec",
     "FailedPreconditionError", "InternalServerError", "InvalidArgumentError", "LocalServer", "NotFoundError",
     "PmtgEnv", "PmtgError", "PmtgVectorEnv", "ProtocolError", "ResourceExhaustedError", "ServerUnavailableError",
-    "Session", "SessionClosedError", "StepResult", "UnauthenticatedError", "errors", "find_server_binary", "make", "make_sb3_vec_env", "make_vec", "randomize_config",
+    "Session", "SessionClosedError", "StepResult", "UnauthenticatedError", "errors", "find_server_binary", "make", "make_sb3_vec_env", "make_vec", "randomize_config", "register_envs",
 ]
+
+
+register_envs()
 
 
 def make(env_id: str, target: str = DEFAULT_TARGET, seed: int | None = None, **config: Any) -> PmtgEnv:

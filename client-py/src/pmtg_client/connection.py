@@ -233,11 +233,13 @@ _RESPONSES = {
 
 
 def _native_module():
+    """The native transport, a separate package (`pip install ./client-py/native`,
+    needs a Rust toolchain), or None when it is not installed."""
     try:
-        from . import _native
+        import pmtg_client_native
     except ImportError:
         return None
-    return _native
+    return pmtg_client_native
 
 
 def _prefer_classic_grpc_client() -> None:
@@ -292,7 +294,7 @@ class _GrpcioTransport:
 
 
 class _NativeTransport:
-    """The same messages through the Rust extension `pmtg_client._native`:
+    """The same messages through the Rust extension `pmtg_client_native`:
     session calls on one bidirectional stream (sessions close with it)."""
 
     name = "native"
@@ -356,8 +358,8 @@ class Connection:
             raise ValueError(f"transport: {choice!r} is not 'auto', 'native' or 'grpcio'")
         native = _native_module() if choice != "grpcio" else None
         if choice == "native" and native is None:
-            raise ImportError("transport='native' needs the compiled extension pmtg_client._native "
-                              "(install with `pip install ./client-py`, which builds it)")
+            raise ImportError("transport='native' needs the native transport package pmtg_client_native "
+                              "(`pip install ./client-py/native` from the repository; it needs a Rust toolchain)")
         self._transport: _GrpcioTransport | _NativeTransport = (
             _NativeTransport(target, timeout, connect_timeout, native, token, tls_ca_pem, tls_domain)
             if native is not None else _GrpcioTransport(target, timeout, connect_timeout, token, tls_ca_pem, tls_domain))

@@ -2,6 +2,7 @@
 `gymnasium.vector.VectorEnv`, both backed by one server session."""
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -16,6 +17,48 @@ from .connection import DEFAULT_TARGET, Connection, EnvSpec, Session, as_actions
 def box(spec_low: np.ndarray, spec_high: np.ndarray) -> gym.spaces.Box:
     """A float32 Box with the server's per-element bounds."""
     return gym.spaces.Box(low=spec_low.astype(np.float32), high=spec_high.astype(np.float32), dtype=np.float32)
+
+
+#: Gymnasium ids of the hosted envs (`gymnasium.make("pmtg/Minitaur-v0", target=..., **config)`).
+GYM_IDS = {"figure-eight": "pmtg/FigureEight-v0", "minitaur": "pmtg/Minitaur-v0"}
+
+
+def register_envs() -> None:
+    """Registers `GYM_IDS` with Gymnasium (done on `import pmtg_client`; idempotent)."""
+    for env_id, gym_id in GYM_IDS.items():
+        if gym_id not in gym.registry:
+            gym.register(id=gym_id, entry_point="pmtg_client.env:PmtgEnv", kwargs={"env_id": env_id})
+
+
+class ActionMap:
+    """The action space a Gymnasium user sees and its map to the server's
+    physical bounds. Normalised (the default): every element in [-1, 1], mapped
+    linearly onto `[low, high]` (the physical bounds stay in
+    `physical_action_space`); the identity where the bounds are [-1, 1] already
+    or with `normalize_actions=False`."""
+
+    def __init__(self, low: np.ndarray, high: np.ndarray, normalize: bool):
+        self.physical = box(low, high)
+        self.low, self.high = low.astype(np.float64), high.astype(np.float64)
+        self.identity = not normalize or bool(np.all(low == -1.0) and np.all(high == 1.0))
+        ones = np.ones_like(low, dtype=np.float32)
+        self.space = self.physical if self.identity else box(-ones, ones)
+
+    def to_physical(self, a: np.ndarray, name: str) -> np.ndarray:
+        """`a` (float32, last axis the action) in physical units; an element
+        outside [-1, 1] is refused by index (NaN and inf go on to the server,
+        which names them)."""
+        if self.identity:
+            return a
+        bad = np.argwhere(np.abs(a) > 1.0)
+        if bad.size:
+            idx = tuple(int(i) for i in bad[0])
+            raise errors.InvalidArgumentError(
+                f"{name}: element {idx} = {float(a[idx])} is outside the normalised action space [-1, 1] "
+                "(mapped onto the physical bounds in physical_action_space; make(..., normalize_actions=False) "
+                "takes physical units)")
+        p = self.low + (a.astype(np.float64) + 1.0) * 0.5 * (self.high - self.low)
+        return np.ascontiguousarray(np.clip(p, self.low, self.high), dtype="<f4")
 
 
 def info_dict(keys: tuple[str, ...], row: np.ndarray) -> dict[str, float]:
@@ -76,14 +119,22 @@ class PmtgEnv(_Remote, gym.Env):
     metadata: dict[str, Any] = {"render_modes": []}
 
     def __init__(self, env_id: str, target: str = DEFAULT_TARGET, seed: int | None = None, *,
-                 timeout: float = 30.0, connection: Connection | None = None, **config: Any):
+                 timeout: float = 30.0, connection: Connection | None = None, normalize_actions: bool = True,
+                 **config: Any):
         self._session = self._open(env_id, 1, target, seed, timeout, connection, "disabled", config)
         self.env_id = env_id
         self.pmtg_spec: EnvSpec = self._session.spec
         self.config = self._session.config
         self.observation_space = box(self.pmtg_spec.observation.low, self.pmtg_spec.observation.high)
-        self.action_space = box(self.pmtg_spec.action.low, self.pmtg_spec.action.high)
+        self._map = ActionMap(self.pmtg_spec.action.low, self.pmtg_spec.action.high, normalize_actions)
+        self.action_space = self._map.space
+        self.physical_action_space = self._map.physical
         self.render_mode = None
+        if env_id in GYM_IDS:
+            # What gymnasium.make would record: check_env and wrappers read it.
+            kwargs = {"env_id": env_id, "target": target, "seed": seed, "normalize_actions": normalize_actions,
+                      **config}
+            self.spec = dataclasses.replace(gym.spec(GYM_IDS[env_id]), kwargs=kwargs)
         self._keys = self.pmtg_spec.info_keys
 
     def _info(self, row: np.ndarray) -> dict[str, float]:
@@ -99,7 +150,7 @@ class PmtgEnv(_Remote, gym.Env):
 
     def step(self, action: Any):
         self._check_open("env.step()")
-        a = as_actions(action, self.action_space.shape, "env.step(action)")
+        a = self._map.to_physical(as_actions(action, self.action_space.shape, "env.step(action)"), "env.step(action)")
         try:
             r = self._session.step(a.reshape(1, -1))
         except errors.FailedPreconditionError as e:
@@ -122,7 +173,7 @@ class PmtgVectorEnv(_Remote, VectorEnv):
 
     def __init__(self, env_id: str, num_envs: int, target: str = DEFAULT_TARGET, seed: int | None = None, *,
                  autoreset_mode: str = "next_step", timeout: float = 30.0, connection: Connection | None = None,
-                 **config: Any):
+                 normalize_actions: bool = True, **config: Any):
         if autoreset_mode not in ("next_step", "same_step"):
             raise ValueError(f"autoreset_mode: {autoreset_mode!r} is not 'next_step' or 'same_step'")
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
@@ -138,7 +189,9 @@ class PmtgVectorEnv(_Remote, VectorEnv):
         }
         self.render_mode = None
         self.single_observation_space = box(self.pmtg_spec.observation.low, self.pmtg_spec.observation.high)
-        self.single_action_space = box(self.pmtg_spec.action.low, self.pmtg_spec.action.high)
+        self._map = ActionMap(self.pmtg_spec.action.low, self.pmtg_spec.action.high, normalize_actions)
+        self.single_action_space = self._map.space
+        self.single_physical_action_space = self._map.physical
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._keys = self.pmtg_spec.info_keys
@@ -171,7 +224,8 @@ class PmtgVectorEnv(_Remote, VectorEnv):
 
     def step(self, actions: Any):
         self._check_open("envs.step()")
-        a = as_actions(actions, self.action_space.shape, "envs.step(actions)")
+        a = self._map.to_physical(as_actions(actions, self.action_space.shape, "envs.step(actions)"),
+                                  "envs.step(actions)")
         try:
             r = self._session.step(a)
         except errors.FailedPreconditionError as e:

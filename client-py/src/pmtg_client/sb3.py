@@ -14,15 +14,16 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from .connection import DEFAULT_TARGET, Connection
-from .env import _Remote, box, info_dict
+from .connection import DEFAULT_TARGET, Connection, as_actions
+from .env import ActionMap, _Remote, box, info_dict
 
 
 class PmtgSB3VecEnv(_Remote, VecEnv):
     """`num_envs` remote copies as an SB3 VecEnv (one RPC per step for all)."""
 
     def __init__(self, env_id: str, num_envs: int, target: str = DEFAULT_TARGET, seed: int | None = None, *,
-                 timeout: float = 30.0, connection: Connection | None = None, **config: Any):
+                 timeout: float = 30.0, connection: Connection | None = None, normalize_actions: bool = True,
+                 **config: Any):
         self._session = self._open(env_id, num_envs, target, seed, timeout, connection, "same_step", config)
         self.env_id = env_id
         self.pmtg_spec = self._session.spec
@@ -30,8 +31,10 @@ class PmtgSB3VecEnv(_Remote, VecEnv):
         self.render_mode = None
         self._keys = self.pmtg_spec.info_keys
         self._actions: np.ndarray | None = None
+        self._map = ActionMap(self.pmtg_spec.action.low, self.pmtg_spec.action.high, normalize_actions)
+        self.physical_action_space = self._map.physical
         super().__init__(num_envs, box(self.pmtg_spec.observation.low, self.pmtg_spec.observation.high),
-                         box(self.pmtg_spec.action.low, self.pmtg_spec.action.high))
+                         self._map.space)
 
     def _info_dicts(self, table: np.ndarray) -> list[dict[str, Any]]:
         return [info_dict(self._keys, row) for row in table]
@@ -50,7 +53,8 @@ class PmtgSB3VecEnv(_Remote, VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        a = as_actions(actions, (self.num_envs, *self.action_space.shape), "step_async(actions)")
+        self._actions = self._map.to_physical(a, "step_async(actions)")
 
     def step_wait(self):
         assert self._actions is not None, "step_async must be called before step_wait"

@@ -29,8 +29,10 @@ def find_server_binary() -> str:
     on_path = shutil.which(BINARY)
     if on_path:
         return on_path
-    raise FileNotFoundError("pmtg-server not found: build it with `cargo build --release -p pmtg-server`, "
-                            "or set PMTG_SERVER_BIN to its path")
+    raise FileNotFoundError("pmtg-server not found: in a checkout, build it with `cargo build --release -p "
+                            "pmtg-server` (or `cargo install --locked --path server` to put it on PATH), or set "
+                            "PMTG_SERVER_BIN to its path; without Rust, connect to a running server instead "
+                            "(make(..., target='HOST:PORT'))")
 
 
 class LocalServer:

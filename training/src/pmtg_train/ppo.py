@@ -33,6 +33,8 @@ import pmtg_client
 from pmtg_client import LocalServer
 
 #: PPO settings per env (SB3 defaults otherwise). Two ReLU layers as the paper.
+#: The runs act in physical units (`normalize_actions=False`, the action
+#: std below is in radians), as the committed results were made.
 PPO_DEFAULTS: dict[str, dict[str, Any]] = {
     # Tuned on the pmtg controller at 400k steps (seed 0, eval return): SB3's
     # defaults with 256 steps per env per update and lr 3e-4 reached -47;
@@ -97,11 +99,12 @@ def make_venv(env_id: str, num_envs: int, target: str, seed: int, config: dict[s
     """One batched session of `num_envs` (one RPC per step), or SB3's
     DummyVecEnv of `num_envs` single-env clients (one RPC per env per step)."""
     if batched:
-        venv = pmtg_client.make_sb3_vec_env(env_id, num_envs, target=target, **config)
+        venv = pmtg_client.make_sb3_vec_env(env_id, num_envs, target=target, normalize_actions=False, **config)
     else:
         from stable_baselines3.common.vec_env import DummyVecEnv
 
-        venv = DummyVecEnv([lambda: pmtg_client.make(env_id, target=target, **config) for _ in range(num_envs)])
+        venv = DummyVecEnv([lambda: pmtg_client.make(env_id, target=target, normalize_actions=False, **config)
+                            for _ in range(num_envs)])
     venv.seed(seed)
     return venv
 
@@ -151,7 +154,7 @@ def curve_logger(path: pathlib.Path, start: float, quiet: bool) -> Any:
 def evaluate(model: Any, env_id: str, target: str, config: dict[str, Any], seeds: Sequence[int]) -> dict[str, Any]:
     """Deterministic episodes of `model`, and of a policy that does nothing
     (action 0) on the same seeds."""
-    env = pmtg_client.make(env_id, target=target, **config)
+    env = pmtg_client.make(env_id, target=target, normalize_actions=False, **config)
     out: dict[str, Any] = {"seeds": list(seeds)}
     try:
         for name, act in (("policy", lambda o: model.predict(o, deterministic=True)[0]),
