@@ -67,3 +67,21 @@ def test_importing_the_client_leaves_the_environment_alone():
     env = {k: v for k, v in os.environ.items() if k != "GRPC_EXPERIMENTS"}
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stderr
+
+
+def test_a_unix_socket_target_gives_the_same_trajectory(target, tmp_path):
+    """`pmtg-server --listen unix:PATH`: the transport in use reaches it by
+    the address the server prints, and the episode equals the TCP one."""
+    def run(t: str) -> list[np.ndarray]:
+        env = pmtg_client.make("minitaur", target=t, seed=4, episode_seconds=0.1)
+        out = [env.reset()[0]]
+        for k in range(8):
+            out.append(env.step(np.full(env.action_space.shape, 0.1 * (k % 3), np.float32))[0])
+        env.close()
+        return out
+
+    sock = tmp_path / "pmtg.sock"
+    with pmtg_client.LocalServer(listen=f"unix:{sock}") as srv:
+        assert srv.address == f"unix:{sock}" and sock.exists()
+        np.testing.assert_array_equal(np.array(run(srv.address)), np.array(run(target)))
+    assert not sock.exists(), "the server removes its socket when it stops"

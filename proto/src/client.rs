@@ -6,6 +6,7 @@ use pmtg_core::rollout::BatchEnv;
 use pmtg_core::{AutoresetMode, Config, EnvSpec, Overrides, ResetOutput, SeedSpec, StepOutput};
 
 use crate::PROTOCOL_VERSION;
+use tokio::net::UnixStream;
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::metadata::MetadataValue;
@@ -82,6 +83,22 @@ impl Default for ClientOptions {
 
 /// Connects a channel to `target` ("host:port" or a URI) under `opts`.
 pub async fn connect_channel(target: &str, opts: &ClientOptions) -> Result<Channel, String> {
+    if let Some(path) = target.strip_prefix("unix:") {
+        // A Unix domain socket (`unix:/path` or `unix:///path`): the same
+        // HTTP/2 channel over a local stream; the URI is a placeholder.
+        if opts.tls_ca_pem.is_some() {
+            return Err(format!("{target}: TLS is for network targets, not unix: sockets"));
+        }
+        let path = path.strip_prefix("//").unwrap_or(path).to_owned();
+        let endpoint = Endpoint::from_static("http://localhost").connect_timeout(opts.connect_timeout);
+        return endpoint
+            .connect_with_connector(tower::service_fn(move |_: tonic::transport::Uri| {
+                let path = path.clone();
+                async move { Ok::<_, std::io::Error>(hyper_util::rt::TokioIo::new(UnixStream::connect(path).await?)) }
+            }))
+            .await
+            .map_err(|e| error_chain(target, &e));
+    }
     let scheme = if opts.tls_ca_pem.is_some() { "https" } else { "http" };
     let uri = if target.contains("://") { target.to_owned() } else { format!("{scheme}://{target}") };
     let mut endpoint = Endpoint::from_shared(uri.clone())
@@ -95,16 +112,20 @@ pub async fn connect_channel(target: &str, opts: &ClientOptions) -> Result<Chann
         }
         endpoint = endpoint.tls_config(tls).map_err(|e| format!("{target}: TLS: {e}"))?;
     }
-    endpoint.connect().await.map_err(|e| {
-        use std::error::Error as _;
-        let mut msg = format!("{target}: {e}");
-        let mut src = e.source();
-        while let Some(s) = src {
-            msg += &format!(": {s}");
-            src = s.source();
-        }
-        msg
-    })
+    endpoint.connect().await.map_err(|e| error_chain(target, &e))
+}
+
+/// `target: error: its source: ...`, the whole chain (tonic's top-level
+/// "transport error" alone says nothing).
+fn error_chain(target: &str, e: &tonic::transport::Error) -> String {
+    use std::error::Error as _;
+    let mut msg = format!("{target}: {e}");
+    let mut src = e.source();
+    while let Some(s) = src {
+        msg += &format!(": {s}");
+        src = s.source();
+    }
+    msg
 }
 
 /// The generated client on `channel` with the token of `opts`.

@@ -16,9 +16,9 @@ use std::time::Duration;
 
 use pmtg_core::Catalog;
 use pmtg_proto::proto;
-use tokio::net::TcpListener;
+use tokio::net::{TcpListener, UnixListener};
 use tokio_stream::StreamExt;
-use tokio_stream::wrappers::TcpListenerStream;
+use tokio_stream::wrappers::{TcpListenerStream, UnixListenerStream};
 
 pub use error::ServerError;
 pub use pmtg_proto::PROTOCOL_VERSION;
@@ -85,14 +85,86 @@ fn oversized_is_resource_exhausted(mut resp: http::Response<tonic::body::Body>) 
     resp
 }
 
+/// Where the server listens: a TCP socket, or a Unix domain socket (the
+/// same-host fast path; `pmtg-server --listen unix:/path/to.sock`).
+#[derive(Debug)]
+pub enum Listener {
+    /// A bound TCP listener.
+    Tcp(TcpListener),
+    /// A bound Unix socket listener and its path (removed when the server stops).
+    Unix(UnixListener, std::path::PathBuf),
+}
+
+impl From<TcpListener> for Listener {
+    fn from(l: TcpListener) -> Self {
+        Listener::Tcp(l)
+    }
+}
+
+impl Listener {
+    /// The address as clients name it: `127.0.0.1:PORT` or `unix:/path`.
+    pub fn address(&self) -> std::io::Result<String> {
+        Ok(match self {
+            Listener::Tcp(l) => l.local_addr()?.to_string(),
+            Listener::Unix(_, p) => format!("unix:{}", p.display()),
+        })
+    }
+
+    /// Binds `unix:PATH` (or `unix://PATH`) or a TCP `HOST:PORT`. A Unix
+    /// socket file left by a server that is gone is replaced; one that a live
+    /// server answers on is refused. The socket is made owner-only (0600):
+    /// on a shared host the file permissions decide who may connect.
+    pub async fn bind(address: &str) -> std::io::Result<Self> {
+        let Some(path) = unix_path(address) else {
+            let addr: std::net::SocketAddr = address.parse().map_err(|e| {
+                std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    format!("--listen {address:?}: not HOST:PORT or unix:/path ({e})"),
+                )
+            })?;
+            return Ok(Listener::Tcp(TcpListener::bind(addr).await?));
+        };
+        let path = std::path::PathBuf::from(path);
+        if path.exists() {
+            use std::os::unix::fs::FileTypeExt;
+            let is_socket = std::fs::symlink_metadata(&path)?.file_type().is_socket();
+            if !is_socket || std::os::unix::net::UnixStream::connect(&path).is_ok() {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::AddrInUse,
+                    format!(
+                        "--listen unix:{}: {}",
+                        path.display(),
+                        if is_socket { "a server is listening there" } else { "the path exists and is not a socket" }
+                    ),
+                ));
+            }
+            std::fs::remove_file(&path)?;
+        }
+        let listener = UnixListener::bind(&path)?;
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600))?;
+        Ok(Listener::Unix(listener, path))
+    }
+}
+
+/// The path of a `unix:` address, or None for a TCP one.
+pub fn unix_path(address: &str) -> Option<&str> {
+    let rest = address.strip_prefix("unix:")?;
+    Some(rest.strip_prefix("//").unwrap_or(rest))
+}
+
 /// Serves `pmtg.v1` (plus health and reflection) on `listener` until
 /// `shutdown` resolves; then stops taking new sessions and lets in-flight
 /// calls finish.
 pub async fn run(
-    listener: TcpListener,
+    listener: impl Into<Listener>,
     shutdown: impl Future<Output = ()> + Send + 'static,
     config: ServerConfig,
 ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    let listener = listener.into();
+    if config.tls.is_some() && matches!(listener, Listener::Unix(..)) {
+        return Err("TLS is for network listeners; a unix: socket is guarded by its file permissions".into());
+    }
     if let Some(t) = &config.auth_token {
         security::validate_token(t)?;
     }
@@ -117,7 +189,7 @@ pub async fn run(
     let env_service = tonic::service::interceptor::InterceptedService::new(env_service, move |r| a1.check(r));
     let reflection = tonic::service::interceptor::InterceptedService::new(reflection, move |r| a2.check(r));
 
-    let addr = listener.local_addr()?;
+    let addr = listener.address()?;
     tracing::info!(
         %addr,
         auth = config.auth_token.is_some(),
@@ -133,27 +205,35 @@ pub async fn run(
         reg.begin_shutdown();
         health_reporter.set_not_serving::<proto::env_service_server::EnvServiceServer<service::EnvServiceImpl>>().await;
     };
-    // Server::tcp_nodelay only applies to sockets tonic binds itself; without
-    // it here, responses of a few KB wait ~40 ms on Nagle + delayed ACK.
-    let incoming = TcpListenerStream::new(listener).map(|conn| {
-        conn.and_then(|stream| {
-            stream.set_nodelay(true)?;
-            Ok(stream)
-        })
-    });
     let mut builder = tonic::transport::Server::builder();
     if let Some(tls) = &config.tls {
         let identity = tonic::transport::Identity::from_pem(&tls.cert_pem, &tls.key_pem);
         builder = builder.tls_config(tonic::transport::ServerTlsConfig::new().identity(identity))?;
     }
-    let result = builder
+    let router = builder
         .layer(tower::util::MapResponseLayer::new(oversized_is_resource_exhausted))
         .http2_keepalive_interval(Some(Duration::from_secs(30)))
         .add_service(health_service)
         .add_service(reflection)
-        .add_service(env_service)
-        .serve_with_incoming_shutdown(incoming, shutdown)
-        .await;
+        .add_service(env_service);
+    let result = match listener {
+        Listener::Tcp(listener) => {
+            // Server::tcp_nodelay only applies to sockets tonic binds itself; without
+            // it here, responses of a few KB wait ~40 ms on Nagle + delayed ACK.
+            let incoming = TcpListenerStream::new(listener).map(|conn| {
+                conn.and_then(|stream| {
+                    stream.set_nodelay(true)?;
+                    Ok(stream)
+                })
+            });
+            router.serve_with_incoming_shutdown(incoming, shutdown).await
+        }
+        Listener::Unix(listener, path) => {
+            let r = router.serve_with_incoming_shutdown(UnixListenerStream::new(listener), shutdown).await;
+            let _ = std::fs::remove_file(&path);
+            r
+        }
+    };
     reaper.abort();
     registry.close_all();
     tracing::info!("pmtg-server stopped");

@@ -1,6 +1,5 @@
 //! `pmtg-server`: parses the command line, binds, and calls [`pmtg_server::run`].
 
-use std::net::SocketAddr;
 use std::time::Duration;
 
 use std::path::PathBuf;
@@ -13,10 +12,12 @@ use pmtg_server::{Limits, ServerConfig};
 #[derive(Debug, Parser)]
 #[command(version, about)]
 struct Args {
-    /// Address to listen on. Port 0 picks a free port; the bound address is
-    /// printed as the first line on stdout.
+    /// Address to listen on: HOST:PORT (port 0 picks a free port), or
+    /// unix:/path/to.sock for a Unix domain socket (same host only, made
+    /// owner-only; a stale socket file is replaced, a live one refused). The
+    /// bound address is printed as the first line on stdout.
     #[arg(long, default_value = "127.0.0.1:50051")]
-    listen: SocketAddr,
+    listen: String,
     /// Most sessions open at once across all clients.
     #[arg(long, default_value_t = Limits::default().max_sessions)]
     max_sessions: usize,
@@ -105,9 +106,20 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         (Some(c), Some(k)) => Some(TlsIdentity { cert_pem: read(c, "--tls-cert")?, key_pem: read(k, "--tls-key")? }),
         _ => None,
     };
-    let listener = tokio::net::TcpListener::bind(args.listen).await?;
-    let addr = listener.local_addr()?;
-    if !addr.ip().is_loopback() {
+    if tls.is_some() && pmtg_server::unix_path(&args.listen).is_some() {
+        return Err(format!(
+            "--listen {}: --tls-cert is for network listeners; a unix: socket is guarded by its file permissions",
+            args.listen
+        )
+        .into());
+    }
+    let listener = pmtg_server::Listener::bind(&args.listen).await?;
+    let addr = listener.address()?;
+    let network = match &listener {
+        pmtg_server::Listener::Tcp(l) => !l.local_addr()?.ip().is_loopback(),
+        pmtg_server::Listener::Unix(..) => false,
+    };
+    if network {
         if token.is_none() {
             tracing::warn!(%addr, "listening on a non-loopback address without authentication: anyone who can reach it can run sessions (see --auth-token-file)");
         } else if tls.is_none() {

@@ -267,6 +267,10 @@ class _GrpcioTransport:
         self._metadata = (("authorization", f"Bearer {token}"),) if token else None
         _prefer_classic_grpc_client()
         options = [("grpc.enable_http_proxy", 0), ("grpc.max_receive_message_length", 64 * 1024 * 1024)]
+        if target.startswith("unix:"):
+            # grpc-core sends the socket path as :authority, which the server's
+            # HTTP/2 stack refuses as malformed (RST_STREAM PROTOCOL_ERROR).
+            options.append(("grpc.default_authority", "localhost"))
         if tls_ca_pem is not None:
             if tls_domain:
                 options.append(("grpc.ssl_target_name_override", tls_domain))

@@ -36,15 +36,17 @@ def find_server_binary() -> str:
 
 
 class LocalServer:
-    """A pmtg-server child process on 127.0.0.1:0; use as a context manager.
+    """A pmtg-server child process on 127.0.0.1:0 (or `listen`, e.g.
+    "unix:/tmp/pmtg.sock" for the same-host Unix socket); use as a context manager.
 
-    `address` is the bound "127.0.0.1:PORT" the server printed as its first line.
+    `address` is the bound address the server printed as its first line
+    ("127.0.0.1:PORT" or "unix:/path"), ready to pass as `target`.
     """
 
     def __init__(self, binary: str | None = None, args: list[str] | None = None, startup_timeout: float = 30.0,
-                 stderr: IO[bytes] | int | None = subprocess.DEVNULL):
+                 stderr: IO[bytes] | int | None = subprocess.DEVNULL, listen: str = "127.0.0.1:0"):
         self.binary = binary or find_server_binary()
-        self.proc = subprocess.Popen([self.binary, "--listen", "127.0.0.1:0", *(args or [])],
+        self.proc = subprocess.Popen([self.binary, "--listen", listen, *(args or [])],
                                      stdout=subprocess.PIPE, stderr=stderr, stdin=subprocess.DEVNULL)
         line: list[bytes] = []
         reader = threading.Thread(target=lambda: line.append(self.proc.stdout.readline()), daemon=True)
