@@ -134,9 +134,9 @@ fn remote_and_in_process_give_identical_curves() {
 #[test]
 fn the_minitaur_tg_defaults_are_the_committed_optimize_tg_result() {
     // The defaults are session 2's walk TG (optimize-tg on the pre-suite
-    // model). Session 3's re-run on the matched model
-    // (docs/results/tg-walk/tg.toml) is not the default: it falls in the
-    // reference after 11.8 s of open-loop walking (docs/fidelity.md).
+    // model). The re-runs on the matched model (docs/results/tg-walk/tg.toml,
+    // session 5; session 3's fell in the reference after 11.8 s) are passed
+    // with --config-file, so the defaults and every test on them stay put.
     #[derive(serde::Deserialize)]
     struct File {
         env: std::collections::BTreeMap<String, pmtg_core::Value>,

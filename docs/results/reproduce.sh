@@ -13,7 +13,8 @@ PY=${PY:-.venv-train/bin/python}   # a venv with ./client-py ./training
 if [ "$what" = tg ] || [ "$what" = all ]; then
   # Open-loop TG pre-optimisation, from the earlier hand-set TG.
   START="--config tg_swing_center=0 --config tg_extension_amplitude=0.25 --config tg_extension_difference=0 --config tg_swing_fraction=0.25 --config tg_nominal_frequency=2 --config tg_nominal_amplitude=0.4 --config tg_nominal_height=0"
-  $A optimize-tg $START --target-speed 0.4 --generations 25 --episodes 3 --out docs/results/tg-walk
+  # The walk over 25 s episodes (session 5): scored over 10 s, session 3's fell in the reference at 11.8 s.
+  $A optimize-tg $START --target-speed 0.4 --generations 25 --episodes 3 --episode-seconds 25 --out docs/results/tg-walk
   $A optimize-tg $START --target-speed 0.8 --generations 25 --episodes 3 --out docs/results/tg-fast
   $A optimize-tg $START --config gait=bound --config tg_swing_fraction=0.5 --target-speed 0.4 --generations 25 --episodes 3 --out docs/results/tg-bound
 fi
@@ -25,6 +26,8 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   R_SPEC="friction=0.7:1.3,mass_scale=0.85:1.15,motor_strength=0.8:1.2,latency=0:0.02,imu_noise=0:0.02,ground_contact_frequency=50:110,self_contact_frequency=20:240"
   for s in 1 2 3; do $A train --seed $s --randomize "$R_SPEC" --out runs/walk-pmtg-rand-seed$s; done
   for s in 1 2 3; do $A train --seed $s --out runs/walk-pmtg-seed$s; done
+  # Session 5: the slow walk from the walk TG searched over 25 s episodes, 3 seeds.
+  for s in 1 2 3; do $A train --seed $s --config-file docs/results/tg-walk/tg.toml --out runs/walk-pmtg-tg25-seed$s; done
   $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --out runs/fast-pmtg-seed1
   for s in 1 2 3; do $A train --seed $s --config controller=reactive --out runs/walk-vanilla-seed$s; done
   $A train --seed 1 --config-file docs/results/tg-bound/tg.toml --out runs/bound-pmtg-seed1

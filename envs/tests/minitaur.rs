@@ -103,7 +103,7 @@ fn tg_only_walk_does_not_fall_in_five_seconds_and_keeps_the_loops_closed() {
     // it (max 1.05 mm).
     assert!(p99 < 1e-3, "loop closure p99 {:.3} mm", p99 * 1e3);
     assert!(gap < 1.5e-3, "loop closure opened to {:.3} mm", gap * 1e3);
-    // The default TG is the open-loop optimum for 0.4 m/s (docs/results/tg-walk).
+    // The default TG is session 2's open-loop optimum for 0.4 m/s (reference/tgs/walk-session2.toml).
     assert!(r.get("distance") > 5.0, "the nominal gait went {} m in 25 s", r.get("distance"));
     eprintln!(
         "TG-only walk (the default nominal gait): {outcome:?} steps, forward {:.2} m in {:.1} s, loop gap p99 {:.3} mm, max {:.3} mm",

@@ -25,7 +25,8 @@ REPO = Path(__file__).resolve().parents[2]
 # Open-loop TGs replayed in both. The session-2 TGs (optimised on the
 # pre-suite model) are frozen copies so that these checks do not move when
 # docs/results is re-run; the current ones are docs/results/tg-*/tg.toml
-# (session 3: optimised on the matched model).
+# (optimised on the matched model: the walk in session 5 over 25 s episodes,
+# the fast walk and the bound in session 3).
 TG_FILES = {
     "walk-s2": REPO / "reference/tgs/walk-session2.toml",
     "fast-s2": REPO / "reference/tgs/fast-session2.toml",

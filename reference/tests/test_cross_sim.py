@@ -23,11 +23,12 @@ KNOWN_GAPS = {
     ("TG replay", "bound-s2", "forward distance (m)"): "the reference's front motors stall in the fast forward swing at t = 0.65 s and it hops backwards; ours sweep through",
     ("TG replay", "bound-s2", "roll std (rad)"): "follows from the diverging bound",
     ("TG replay", "bound-s2", "pitch std (rad)"): "follows from the diverging bound",
-    # Session 3's TGs, optimised on the matched model (docs/results/tg-*/tg.toml).
-    ("TG replay", "walk", "fall"): "no foot lift (A_e = 0) and twice the roll: the reference falls after 11.8 s; the search scored 10 s episodes",
-    ("TG replay", "walk", "forward distance (m)"): "the reference falls after 11.8 s",
-    ("TG replay", "walk", "roll std (rad)"): "the reference rolls more (rail contact), then falls",
-    ("TG replay", "walk", "pitch std (rad)"): "the reference rolls more (rail contact), then falls",
+    # Session 5's walk TG (searched over 25 s episodes) and session 3's fast and
+    # bound TGs, optimised on the matched model (docs/results/tg-*/tg.toml).
+    ("TG replay", "walk", "pitch std (rad)"): "the reference pitches twice as much while walking (0.042 against 0.022; its "
+    "excess is at 6.4 Hz, twice the gait frequency, and a 0.28 Hz drift; mean pitch +0.010 there, -0.035 here); the static "
+    "pose of the same TG matches within 0.0015 rad, the rail contact is not it (0.039 without it there), and no model key "
+    "moves ours above 0.029",
     ("TG replay", "bound", "forward distance (m)"): "as the walk: less braking from the rail rub here (9.2 m against 6.3 m)",
     ("TG replay", "bound", "roll std (rad)"): "the reference rolls 2.8x more (rail contact) and turns (-2 rad)",
 }
