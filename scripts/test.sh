@@ -46,6 +46,11 @@ if [ "${PMTG_SKIP_FUZZ:-0}" != "1" ]; then
 fi
 
 PY=${PYTHON:-python3}
+# A venv at $1 (kept between runs) with a current pip.
+venv_at() {
+  [ -x "$1/bin/python" ] || "$PY" -m venv "$1"
+  "$1/bin/python" -m pip install --quiet --upgrade pip
+}
 cargo build --locked -p pmtg-server --bin pmtg-server
 export PMTG_SERVER_BIN="$PWD/target/debug/pmtg-server"
 
@@ -67,10 +72,7 @@ rm -rf "$PYONLY_HOME"
 (cd client-py && PMTG_TRANSPORT=grpcio ../.venv-py/bin/python -m pytest -q -p no:cacheprovider)
 
 step "python client with the native transport (client-py/native: maturin, Rust)"
-if [ ! -x .venv/bin/python ]; then
-  "$PY" -m venv .venv
-fi
-.venv/bin/python -m pip install --quiet --upgrade pip
+venv_at .venv
 t0=$(date +%s)
 pip_install .venv/bin/python -m pip install "./client-py[test]" ./client-py/native
 echo "install with the native transport: $(( $(date +%s) - t0 )) s"
@@ -83,10 +85,7 @@ step "pytest (client-py, transport=native)"
 # machine. PMTG_SKIP_REFERENCE=1 skips it.
 if [ "${PMTG_SKIP_REFERENCE:-0}" != "1" ]; then
   step "python venv with the reference simulator (pybullet 3.2.7)"
-  if [ ! -x .venv-ref/bin/python ]; then
-    "$PY" -m venv .venv-ref
-  fi
-  .venv-ref/bin/python -m pip install --quiet --upgrade pip
+  venv_at .venv-ref
   echo "installing pybullet 3.2.7 (a 100 MB wheel)"
   pip_install .venv-ref/bin/python -m pip install -r reference/requirements.txt
   cargo build --locked -p pmtg-fidelity
@@ -100,10 +99,7 @@ fi
 # experiments' package (training/, pmtg-train). PMTG_SKIP_SB3=1 skips this part.
 if [ "${PMTG_SKIP_SB3:-0}" != "1" ]; then
   step "python venv with stable-baselines3 (torch) and the PPO package"
-  if [ ! -x .venv-train/bin/python ]; then
-    "$PY" -m venv .venv-train
-  fi
-  .venv-train/bin/python -m pip install --quiet --upgrade pip
+  venv_at .venv-train
   echo "installing stable-baselines3 and torch (about 5 GB, a few minutes the first time)"
   pip_install .venv-train/bin/python -m pip install "./client-py[sb3,test]" "./training[test]"
   step "pytest (client-py SB3 adapter, training/)"
