@@ -8,7 +8,7 @@ cd "$(dirname "$0")/../.."
 A=./target/release/pmtg-ars
 R=docs/results
 runs=()
-for r in walk-pmtg-seed{1,2,3} walk-pmtg-rand-seed{1,2,3} walk-vanilla-seed{1,2,3} fast-pmtg-seed1 bound-pmtg-seed1; do
+for r in walk-pmtg-seed{1,2,3} walk-pmtg-tg25-seed{1,2,3} walk-pmtg-tg25-res01-seed1 walk-pmtg-rand-seed{1,2,3} walk-vanilla-seed{1,2,3} fast-pmtg-seed1 bound-pmtg-seed1; do
   case " ${EXCLUDE:-} " in *" $r "*) continue ;; esac
   [ -f runs/$r/curve.csv ] && runs+=(runs/$r)
 done
@@ -22,13 +22,14 @@ done
 # The committed slow-walk PMTG policy: seed 1's best evaluation.
 cp $R/minitaur-walk-pmtg-seed1.best-policy.json $R/minitaur-walk-pmtg.policy.json
 series() { local out=""; for s in 1 2 3; do [[ " ${runs[*]} " == *" runs/$1-seed$s "* ]] && out="$out,runs/$1-seed$s"; done; echo "${out#,}"; }
-args=(--series "PMTG=$(series walk-pmtg)")
+args=(--series "PMTG, env default TG=$(series walk-pmtg)")
+[ -n "$(series walk-pmtg-tg25)" ] && args+=(--series "PMTG, 25 s walk TG=$(series walk-pmtg-tg25)")
 [ -n "$(series walk-pmtg-rand)" ] && args+=(--series "PMTG, randomised=$(series walk-pmtg-rand)")
 [ -n "$(series walk-vanilla)" ] && args+=(--series "vanilla=$(series walk-vanilla)")
 $A plot --title "Minitaur slow walk (ARS, linear policy, 8 directions)" "${args[@]}" --out $R/minitaur-walk-curves.png
 $A plot --title "Minitaur slow walk: evaluation speed error (m/s)" --column eval_speed_error "${args[@]}" --out $R/minitaur-walk-speed-error.png
 $A eval --policy $R/minitaur-walk-pmtg.policy.json --gif-every 10 --out runs/eval-walk-pmtg > /dev/null
-for f in speed.png tg_params.png swing.png summary.json episode.gif; do
+for f in speed.png tg_frequency.png tg_params.png swing.png summary.json episode.gif; do
   cp runs/eval-walk-pmtg/$f $R/minitaur-walk-pmtg-$f
 done
 echo finished

@@ -26,6 +26,18 @@ from . import mirror, ours
 
 REPO = Path(__file__).resolve().parents[2]
 POLICIES = [
+    # Session 5's slow walk from the walk TG searched over 25 s episodes (best-evaluation
+    # and final policies), and the same TG with residuals bounded at 0.1 rad.
+    ("slow walk, PMTG, 25 s TG, seed 1", "docs/results/minitaur-walk-pmtg-tg25-seed1.best-policy.json", 0.08),
+    ("slow walk, PMTG, 25 s TG, seed 2", "docs/results/minitaur-walk-pmtg-tg25-seed2.best-policy.json", 0.08),
+    ("slow walk, PMTG, 25 s TG, seed 3", "docs/results/minitaur-walk-pmtg-tg25-seed3.best-policy.json", 0.08),
+    ("slow walk, PMTG, 25 s TG, seed 1, final", "docs/results/minitaur-walk-pmtg-tg25-seed1.final-policy.json", 0.08),
+    ("slow walk, PMTG, 25 s TG, seed 2, final", "docs/results/minitaur-walk-pmtg-tg25-seed2.final-policy.json", 0.08),
+    ("slow walk, PMTG, 25 s TG, seed 3, final", "docs/results/minitaur-walk-pmtg-tg25-seed3.final-policy.json", 0.08),
+    ("slow walk, PMTG, 25 s TG, residual 0.1, seed 1",
+     "docs/results/minitaur-walk-pmtg-tg25-res01-seed1.best-policy.json", 0.08),
+    ("slow walk, vanilla, seed 2", "docs/results/minitaur-walk-vanilla-seed2.best-policy.json", 0.08),
+    ("slow walk, vanilla, seed 3", "docs/results/minitaur-walk-vanilla-seed3.best-policy.json", 0.08),
     # Session 4's runs (each the run's best-evaluation policy, docs/results/collect.sh).
     ("slow walk, PMTG, seed 1", "docs/results/minitaur-walk-pmtg-seed1.best-policy.json", 0.08),
     ("slow walk, PMTG, seed 2", "docs/results/minitaur-walk-pmtg-seed2.best-policy.json", 0.08),
