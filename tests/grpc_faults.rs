@@ -87,8 +87,10 @@ async fn a_physics_blow_up_ends_that_episode_with_a_flag_and_no_nan() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sessions_of_vanished_clients_are_freed_and_memory_does_not_grow() {
     // The idle timeout must outlast setting up the 8 sessions (32 robots
-    // built and settled, in a debug build, on a busy machine).
-    let s = TestServer::start(Limits { idle_timeout: Duration::from_millis(3000), ..Limits::default() }).await;
+    // built and settled, in a debug build, on a busy machine: 3 s was not
+    // enough with two training runs beside the test).
+    let idle = Duration::from_millis(8000);
+    let s = TestServer::start(Limits { idle_timeout: idle, ..Limits::default() }).await;
     let observer = s.client().await;
     let base = open_sessions(&observer).await;
     let target = s.addr.to_string();
@@ -122,9 +124,12 @@ async fn sessions_of_vanished_clients_are_freed_and_memory_does_not_grow() {
         }
         // Stream-bound sessions go at once; the unary ones after the idle timeout.
         let mut seen = Vec::new();
-        for _ in 0..400 {
+        let deadline = std::time::Instant::now() + idle * 2 + Duration::from_secs(5);
+        while std::time::Instant::now() < deadline {
             let n = open_sessions(&observer).await;
-            seen.push(n);
+            if seen.last() != Some(&n) {
+                seen.push(n);
+            }
             if n == base {
                 break;
             }
