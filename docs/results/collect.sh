@@ -8,7 +8,7 @@ cd "$(dirname "$0")/../.."
 A=./target/release/pmtg-ars
 R=docs/results
 runs=()
-for r in walk-pmtg-seed{1,2,3} walk-pmtg-tg25-seed{1,2,3} walk-pmtg-tg25-res01-seed1 walk-pmtg-rand-seed{1,2,3} walk-vanilla-seed{1,2,3} fast-pmtg-seed1 bound-pmtg-seed1; do
+for r in walk-pmtg-seed{0,1,2,3} walk-pmtg-tg25-seed{1,2,3} walk-pmtg-tg25-res01-seed1 walk-pmtg-rand-seed{1,2,3} walk-vanilla-seed{1,2,3} fast-pmtg-seed1 bound-pmtg-seed1; do
   case " ${EXCLUDE:-} " in *" $r "*) continue ;; esac
   [ -f runs/$r/curve.csv ] && runs+=(runs/$r)
 done
@@ -19,8 +19,13 @@ for r in "${runs[@]}"; do
   [ -f $r/best-policy.json ] && cp $r/best-policy.json $R/minitaur-$n.best-policy.json
   cp $r/policy.json $R/minitaur-$n.final-policy.json
 done
-# The committed slow-walk PMTG policy: seed 1's best evaluation.
-cp $R/minitaur-walk-pmtg-seed1.best-policy.json $R/minitaur-walk-pmtg.policy.json
+# The committed slow-walk PMTG policy: session 5's 25 s-TG seed 2, best evaluation
+# (0.047 m/s); session 4's (env default TG, seed 1) where that run is missing.
+if [ -f $R/minitaur-walk-pmtg-tg25-seed2.best-policy.json ]; then
+  cp $R/minitaur-walk-pmtg-tg25-seed2.best-policy.json $R/minitaur-walk-pmtg.policy.json
+else
+  cp $R/minitaur-walk-pmtg-seed1.best-policy.json $R/minitaur-walk-pmtg.policy.json
+fi
 series() { local out=""; for s in 1 2 3; do [[ " ${runs[*]} " == *" runs/$1-seed$s "* ]] && out="$out,runs/$1-seed$s"; done; echo "${out#,}"; }
 args=(--series "PMTG, env default TG=$(series walk-pmtg)")
 [ -n "$(series walk-pmtg-tg25)" ] && args+=(--series "PMTG, 25 s walk TG=$(series walk-pmtg-tg25)")
