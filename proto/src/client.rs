@@ -83,13 +83,13 @@ impl Default for ClientOptions {
 
 /// Connects a channel to `target` ("host:port" or a URI) under `opts`.
 pub async fn connect_channel(target: &str, opts: &ClientOptions) -> Result<Channel, String> {
-    if let Some(path) = target.strip_prefix("unix:") {
-        // A Unix domain socket (`unix:/path` or `unix:///path`): the same
-        // HTTP/2 channel over a local stream; the URI is a placeholder.
+    if let Some(path) = unix_path(target) {
+        // A Unix domain socket: the same HTTP/2 channel over a local stream;
+        // the URI is a placeholder.
         if opts.tls_ca_pem.is_some() {
             return Err(format!("{target}: TLS is for network targets, not unix: sockets"));
         }
-        let path = path.strip_prefix("//").unwrap_or(path).to_owned();
+        let path = path.to_owned();
         let endpoint = Endpoint::from_static("http://localhost").connect_timeout(opts.connect_timeout);
         return endpoint
             .connect_with_connector(tower::service_fn(move |_: tonic::transport::Uri| {
@@ -113,6 +113,13 @@ pub async fn connect_channel(target: &str, opts: &ClientOptions) -> Result<Chann
         endpoint = endpoint.tls_config(tls).map_err(|e| format!("{target}: TLS: {e}"))?;
     }
     endpoint.connect().await.map_err(|e| error_chain(target, &e))
+}
+
+/// The path of a `unix:PATH` or `unix://PATH` address, or None for a TCP
+/// one: the one parser for the server's `--listen` and every client target.
+pub fn unix_path(address: &str) -> Option<&str> {
+    let rest = address.strip_prefix("unix:")?;
+    Some(rest.strip_prefix("//").unwrap_or(rest))
 }
 
 /// `target: error: its source: ...`, the whole chain (tonic's top-level

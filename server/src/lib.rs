@@ -147,11 +147,7 @@ impl Listener {
     }
 }
 
-/// The path of a `unix:` address, or None for a TCP one.
-pub fn unix_path(address: &str) -> Option<&str> {
-    let rest = address.strip_prefix("unix:")?;
-    Some(rest.strip_prefix("//").unwrap_or(rest))
-}
+pub use pmtg_proto::client::unix_path;
 
 /// Serves `pmtg.v1` (plus health and reflection) on `listener` until
 /// `shutdown` resolves; then stops taking new sessions and lets in-flight

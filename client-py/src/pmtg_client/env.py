@@ -176,8 +176,6 @@ class PmtgVectorEnv(_Remote, VectorEnv):
                  normalize_actions: bool = True, **config: Any):
         if autoreset_mode not in ("next_step", "same_step"):
             raise ValueError(f"autoreset_mode: {autoreset_mode!r} is not 'next_step' or 'same_step'")
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise errors.InvalidArgumentError(f"num_envs: {num_envs!r}; a vector env needs at least 1 env copy")
         self._session = self._open(env_id, num_envs, target, seed, timeout, connection, autoreset_mode, config)
         self.env_id = env_id
         self.num_envs = num_envs
