@@ -9,14 +9,15 @@ use pmtg_core::{AutoresetMode, Config, EnvKind, EnvSpec, Overrides, SeedSpec, Se
 use pmtg_proto::client::{Blocking, Client, RemoteSession};
 use rayon::prelude::*;
 
-use crate::normalizer::RunningStats;
-use crate::policy::{LinearPolicy, Output};
+pub use pmtg_core::policy::Frozen;
+use pmtg_core::policy::Policy;
+use pmtg_core::stats::RunningStats;
 
-/// One rollout to run: a policy's weights and the episode seed.
+/// One rollout to run: a policy's parameters and the episode seed.
 #[derive(Debug, Clone)]
 pub struct Job {
-    /// `outputs x inputs`.
-    pub weights: Vec<f64>,
+    /// The flat parameters (`pmtg_core::policy`'s layout for the architecture).
+    pub params: Vec<f64>,
     /// Episode seed.
     pub seed: u64,
     /// Keep the per-step info rows.
@@ -38,6 +39,12 @@ pub struct RolloutResult {
     pub infos: Option<Vec<Vec<f32>>>,
 }
 
+/// The policy of `params` for `spec`.
+fn policy(frozen: &Frozen, params: &[f64], spec: &EnvSpec) -> Result<Policy, String> {
+    Policy::new("policy", frozen.clone(), params.to_vec(), spec.observation.dim(), &spec.action)
+        .map_err(|e| e.to_string())
+}
+
 /// Runs rollouts.
 pub trait Backend {
     /// Specs of the env.
@@ -45,7 +52,7 @@ pub trait Backend {
     /// The resolved env config.
     fn config(&self) -> &Config;
     /// Runs every job (results in job order) with the frozen normaliser.
-    fn run(&mut self, jobs: &[Job], mean: &[f64], std: &[f64], output: Output) -> Result<Vec<RolloutResult>, String>;
+    fn run(&mut self, jobs: &[Job], frozen: &Frozen) -> Result<Vec<RolloutResult>, String>;
 }
 
 /// Rollouts in this process, in parallel over rayon's pool: each job a
@@ -66,7 +73,7 @@ impl InProcess {
         Ok(Self { kind, config, spec })
     }
 
-    fn rollout(&self, job: &Job, policy: &LinearPolicy) -> Result<RolloutResult, String> {
+    fn rollout(&self, job: &Job, mut policy: Policy) -> Result<RolloutResult, String> {
         let mut session =
             Session::new("ars", self.kind.as_ref(), self.config.values(), vec![job.seed], AutoresetMode::NextStep)
                 .map_err(|e| e.to_string())?;
@@ -92,14 +99,8 @@ impl Backend for InProcess {
     fn config(&self) -> &Config {
         &self.config
     }
-    fn run(&mut self, jobs: &[Job], mean: &[f64], std: &[f64], output: Output) -> Result<Vec<RolloutResult>, String> {
-        jobs.par_iter()
-            .map(|job| {
-                let policy =
-                    LinearPolicy::new(job.weights.clone(), mean.to_vec(), std.to_vec(), output, &self.spec.action);
-                self.rollout(job, &policy)
-            })
-            .collect()
+    fn run(&mut self, jobs: &[Job], frozen: &Frozen) -> Result<Vec<RolloutResult>, String> {
+        jobs.par_iter().map(|job| self.rollout(job, policy(frozen, &job.params, &self.spec)?)).collect()
     }
 }
 
@@ -173,11 +174,13 @@ impl Backend for Remote {
     fn config(&self) -> &Config {
         &self.config
     }
-    fn run(&mut self, jobs: &[Job], mean: &[f64], std: &[f64], output: Output) -> Result<Vec<RolloutResult>, String> {
+    fn run(&mut self, jobs: &[Job], frozen: &Frozen) -> Result<Vec<RolloutResult>, String> {
         let t = self.clients.len();
-        let mut shares: Vec<Vec<(usize, Job)>> = vec![Vec::new(); t];
-        for (j, job) in jobs.iter().enumerate() {
-            shares[j % t].push((j, job.clone()));
+        let policies: Vec<Policy> =
+            jobs.iter().map(|j| policy(frozen, &j.params, &self.spec)).collect::<Result<_, _>>()?;
+        let mut shares: Vec<Vec<(usize, Job, Policy)>> = (0..t).map(|_| Vec::new()).collect();
+        for (j, (job, policy)) in jobs.iter().zip(policies).enumerate() {
+            shares[j % t].push((j, job.clone(), policy));
         }
         let mut taken = Vec::new();
         for (target, share) in shares.into_iter().enumerate().filter(|(_, s)| !s.is_empty()) {
@@ -192,12 +195,8 @@ impl Backend for Remote {
                     let handle = handle.clone();
                     scope.spawn(move || {
                         let mut env = Blocking { handle, session };
-                        let policies: Vec<LinearPolicy> = share
-                            .iter()
-                            .map(|(_, j)| {
-                                LinearPolicy::new(j.weights.clone(), mean.to_vec(), std.to_vec(), output, &spec.action)
-                            })
-                            .collect();
+                        let (share, mut policies): (Vec<(usize, Job)>, Vec<Policy>) =
+                            share.into_iter().map(|(j, job, p)| ((j, job), p)).unzip();
                         let seeds: Vec<u64> = share.iter().map(|(_, j)| j.seed).collect();
                         let record: Vec<bool> = share.iter().map(|(_, j)| j.record).collect();
                         let mut stats: Vec<RunningStats> =

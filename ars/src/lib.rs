@@ -1,14 +1,13 @@
-//! `pmtg-ars`: Augmented Random Search for linear PMTG policies.
+//! `pmtg-ars`: Augmented Random Search for linear (and MLP) PMTG policies.
 //!
 //! * [`trainer`]: ARS V2-t, resumable.
 //! * [`backend`]: rollouts in-process (all cores) or on pmtg-servers.
-//! * [`policy`]: the linear policy and its language-neutral JSON file.
-//! * [`normalizer`]: running observation statistics.
+//! * [`policy`]: the language-neutral policy file (the policies themselves are
+//!   `pmtg_core::policy`, which the server runs too).
 
 pub mod animate;
 pub mod backend;
 pub mod commands;
-pub mod normalizer;
 pub mod plot;
 pub mod policy;
 pub mod tgopt;

@@ -1,5 +1,6 @@
 //! Augmented Random Search, version V2-t (Mania, Guy and Recht, 2018): a
-//! linear policy without bias, running observation normalisation, `N`
+//! linear policy without bias (or, beyond the paper's ARS, a small MLP whose
+//! flat parameters are searched the same way), running observation normalisation, `N`
 //! directions per iteration each tried at `+nu delta` and `-nu delta`, the
 //! top `b` directions by `max(r+, r-)`, and a step scaled by the std of the
 //! `2b` returns used:
@@ -15,9 +16,9 @@
 use pmtg_core::rng::Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::backend::{Backend, Job, RolloutResult};
-use crate::normalizer::RunningStats;
-use crate::policy::Output;
+use crate::backend::{Backend, Frozen, Job, RolloutResult};
+use pmtg_core::policy::{Architecture, Output};
+use pmtg_core::stats::RunningStats;
 
 /// Hyper-parameters (command line or a TOML file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -39,6 +40,8 @@ pub struct Hyper {
     pub eval_seed: u64,
     /// Output mapping of the policy.
     pub output: Output,
+    /// The policy's shape: `linear` (the paper's ARS) or `mlp:64,64` (tanh; `:relu`).
+    pub policy: Architecture,
 }
 
 impl Default for Hyper {
@@ -52,6 +55,7 @@ impl Default for Hyper {
             max_rollouts: 1000,
             eval_seed: 1_000_003,
             output: Output::Clip,
+            policy: Architecture::Linear,
         }
     }
 }
@@ -71,7 +75,7 @@ impl Hyper {
         if !(self.noise > 0.0 && self.noise.is_finite()) {
             return Err(format!("noise: {} must be a positive number", self.noise));
         }
-        Ok(())
+        self.policy.validate("policy").map_err(|e| e.to_string())
     }
 }
 
@@ -144,11 +148,14 @@ pub struct TrainState {
     pub inputs: usize,
     /// Policy outputs.
     pub outputs: usize,
+    /// The policy's shape (runs before the MLP: linear).
+    #[serde(default)]
+    pub architecture: Architecture,
     /// Iterations done.
     pub iteration: usize,
     /// Training rollouts done.
     pub rollouts: usize,
-    /// `outputs x inputs`.
+    /// The flat parameters (linear: `outputs x inputs`; `pmtg_core::policy`'s layout).
     pub weights: Vec<f64>,
     /// Observation statistics.
     pub stats: RunningStats,
@@ -165,18 +172,22 @@ fn mix(a: u64, b: u64) -> u64 {
 }
 
 impl TrainState {
-    /// A fresh run: zero weights, empty statistics.
+    /// A fresh run: the architecture's starting parameters (linear: zeros;
+    /// MLP: seeded hidden layers, a zero output layer), empty statistics.
     pub fn new(hyper: Hyper, env: &str, backend: &dyn Backend) -> Self {
         let (inputs, outputs) = (backend.spec().observation.dim(), backend.spec().action.dim());
+        let architecture = hyper.policy.clone();
+        let weights = architecture.initial_params(inputs, outputs, mix(hyper.seed, u64::MAX));
         Self {
             hyper,
             env: env.to_owned(),
             config: backend.config().clone(),
             inputs,
             outputs,
+            architecture,
             iteration: 0,
             rollouts: 0,
-            weights: vec![0.0; inputs * outputs],
+            weights,
             stats: RunningStats::new(inputs),
             curve: Vec::new(),
         }
@@ -187,10 +198,20 @@ impl TrainState {
         self.rollouts + 2 * self.hyper.directions > self.hyper.max_rollouts
     }
 
+    /// The frozen normaliser and the policy's shape, for a backend call.
+    pub fn frozen(&self) -> Frozen {
+        Frozen {
+            architecture: self.architecture.clone(),
+            mean: self.stats.mean.clone(),
+            std: self.stats.std(),
+            output: self.hyper.output,
+        }
+    }
+
     /// Runs the evaluation episode of the current policy.
     pub fn evaluate(&self, backend: &mut dyn Backend, seed: u64) -> Result<Eval, String> {
-        let job = Job { weights: self.weights.clone(), seed, record: true };
-        let r = backend.run(&[job], &self.stats.mean, &self.stats.std(), self.hyper.output)?;
+        let job = Job { params: self.weights.clone(), seed, record: true };
+        let r = backend.run(&[job], &self.frozen())?;
         Ok(Eval::of(&r[0], &backend.spec().info_keys))
     }
 
@@ -204,12 +225,11 @@ impl TrainState {
         let mut jobs = Vec::with_capacity(2 * h.directions);
         for (delta, &seed) in deltas.iter().zip(&episode_seeds) {
             for sign in [1.0, -1.0] {
-                let weights = self.weights.iter().zip(delta).map(|(w, d)| w + sign * h.noise * d).collect();
-                jobs.push(Job { weights, seed, record: false });
+                let params = self.weights.iter().zip(delta).map(|(w, d)| w + sign * h.noise * d).collect();
+                jobs.push(Job { params, seed, record: false });
             }
         }
-        let (mean, std) = (self.stats.mean.clone(), self.stats.std());
-        let results = backend.run(&jobs, &mean, &std, h.output)?;
+        let results = backend.run(&jobs, &self.frozen())?;
         for r in &results {
             self.stats.merge(&r.stats);
         }
@@ -277,15 +297,8 @@ impl TrainState {
     /// `curve.csv` and `state.json`, each atomically.
     pub fn save(&self, out: &std::path::Path) -> Result<(), String> {
         use crate::policy::{PolicyFile, write_atomic};
-        let n = self.inputs;
-        let policy = PolicyFile {
-            env: self.env.clone(),
-            config: self.config.clone(),
-            weights: self.weights.chunks(n).map(|r| r.to_vec()).collect(),
-            obs_mean: self.stats.mean.clone(),
-            obs_std: self.stats.std(),
-            output: self.hyper.output,
-        };
+        let policy =
+            PolicyFile::of_params(&self.env, &self.config, self.frozen(), &self.weights, self.inputs, self.outputs);
         policy.save(&out.join("policy.json"))?;
         if let Some((last, earlier)) = self.curve.split_last()
             && earlier.iter().all(|r| r.eval.ret < last.eval.ret)

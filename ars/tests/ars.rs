@@ -1,10 +1,9 @@
 //! ARS: convergence on a problem with a known optimum, improvement on the
 //! figure-eight, resume == uninterrupted, remote == in-process.
 
-use pmtg_ars::backend::{Backend, InProcess, Job, Remote, RolloutResult};
-use pmtg_ars::normalizer::RunningStats;
-use pmtg_ars::policy::Output;
+use pmtg_ars::backend::{Backend, Frozen, InProcess, Job, Remote, RolloutResult};
 use pmtg_ars::trainer::{Hyper, TrainState};
+use pmtg_core::stats::RunningStats;
 use pmtg_core::{Config, EnvSpec, Overrides, TensorSpec, Value};
 
 /// A "rollout" whose return is `-|W - W*|^2`: the optimum is known exactly.
@@ -34,11 +33,11 @@ impl Backend for Quadratic {
     fn config(&self) -> &Config {
         &self.config
     }
-    fn run(&mut self, jobs: &[Job], _: &[f64], _: &[f64], _: Output) -> Result<Vec<RolloutResult>, String> {
+    fn run(&mut self, jobs: &[Job], _: &Frozen) -> Result<Vec<RolloutResult>, String> {
         Ok(jobs
             .iter()
             .map(|j| RolloutResult {
-                ret: -j.weights.iter().zip(&self.target).map(|(w, t)| (w - t).powi(2)).sum::<f64>(),
+                ret: -j.params.iter().zip(&self.target).map(|(w, t)| (w - t).powi(2)).sum::<f64>(),
                 steps: 1,
                 terminated: false,
                 stats: RunningStats::new(3),
@@ -80,6 +79,20 @@ fn ars_improves_the_figure_eight_in_seconds() {
 }
 
 #[test]
+fn ars_improves_the_figure_eight_with_an_mlp() {
+    let mut b = InProcess::new("figure-eight", &fe(&[])).unwrap();
+    let hyper = Hyper { max_rollouts: 480, policy: "mlp:32,32".parse().unwrap(), ..Hyper::default() };
+    let mut s = TrainState::new(hyper, "figure-eight", &b);
+    assert_eq!(s.weights.len(), 4 * 32 + 32 + 32 * 32 + 32 + 32 * 4 + 4);
+    let before = s.evaluate(&mut b, s.hyper.eval_seed).unwrap().ret;
+    while !s.finished() {
+        s.iterate(&mut b, 0.0).unwrap();
+    }
+    let after = s.curve.last().unwrap().eval.ret;
+    assert!(after > before + 0.5 * before.abs(), "eval return {before:.1} -> {after:.1}");
+}
+
+#[test]
 fn a_resumed_run_equals_an_uninterrupted_one() {
     let hyper = Hyper { max_rollouts: 16 * 6, seed: 3, ..Hyper::default() };
     let mut b = InProcess::new("figure-eight", &fe(&[])).unwrap();
@@ -115,19 +128,21 @@ fn remote_and_in_process_give_identical_curves() {
         },
         pmtg_server::ServerConfig::default(),
     ));
-    let hyper = Hyper { max_rollouts: 16 * 4, seed: 9, ..Hyper::default() };
     let o = fe(&[("episode_steps", Value::Integer(120))]);
-    let curve = |b: &mut dyn Backend| {
-        let mut s = TrainState::new(hyper.clone(), "figure-eight", b);
-        while !s.finished() {
-            s.iterate(b, 0.0).unwrap();
-        }
-        s
-    };
-    let local = curve(&mut InProcess::new("figure-eight", &o).unwrap());
-    // Two targets: the rollouts are split over two sessions.
-    let remote = curve(&mut Remote::new(&[addr.clone(), addr], "figure-eight", &o).unwrap());
-    assert_eq!(local, remote);
+    for policy in ["linear", "mlp:16,8"] {
+        let hyper = Hyper { max_rollouts: 16 * 4, seed: 9, policy: policy.parse().unwrap(), ..Hyper::default() };
+        let curve = |b: &mut dyn Backend| {
+            let mut s = TrainState::new(hyper.clone(), "figure-eight", b);
+            while !s.finished() {
+                s.iterate(b, 0.0).unwrap();
+            }
+            s
+        };
+        let local = curve(&mut InProcess::new("figure-eight", &o).unwrap());
+        // Two targets: the rollouts are split over two sessions.
+        let remote = curve(&mut Remote::new(&[addr.clone(), addr.clone()], "figure-eight", &o).unwrap());
+        assert_eq!(local, remote, "{policy}");
+    }
     let _ = tx.send(());
 }
 

@@ -1,6 +1,7 @@
 //! The `pmtg-ars` binary: a run stopped after k iterations and resumed ends
 //! where an uninterrupted run ends, `eval` reproduces the trainer's
-//! evaluation, and an existing run is not overwritten.
+//! evaluation, and an existing run is not overwritten; for the linear policy
+//! and for an MLP.
 
 use std::path::Path;
 use std::process::Command;
@@ -19,11 +20,46 @@ fn without_wall(state: &Path) -> serde_json::Value {
 
 #[test]
 fn stop_resume_eval_and_refuse_overwrite() {
-    let tmp = std::env::temp_dir().join(format!("pmtg-ars-cli-{}", std::process::id()));
+    stop_resume_eval("linear", &[]);
+}
+
+#[test]
+fn stop_resume_eval_and_refuse_overwrite_with_an_mlp() {
+    let policy = stop_resume_eval("mlp", &["--policy", "mlp:8,6:relu"]);
+    assert_eq!((policy["format"].as_u64(), policy["architecture"].as_str()), (Some(2), Some("mlp:8,6:relu")));
+    let layers = policy["layers"].as_array().unwrap();
+    let shape = |l: &serde_json::Value| {
+        let w = l["weights"].as_array().unwrap();
+        (w.len(), w[0].as_array().unwrap().len(), l["bias"].as_array().unwrap().len())
+    };
+    // The figure-eight: 4 observations with PMTG's phase, 4 actions.
+    let inputs = policy["obs_mean"].as_array().unwrap().len();
+    assert_eq!(layers.iter().map(shape).collect::<Vec<_>>(), [(8, inputs, 8), (6, 8, 6), (4, 6, 4)]);
+    assert!(policy.get("weights").is_none());
+}
+
+#[test]
+fn a_bad_policy_spec_is_refused_with_its_bound() {
+    for (spec, want) in
+        [("mlp:300", "hidden[0]: width 300 is outside [1, 200]"), ("deep", "expected `linear` or `mlp:")]
+    {
+        let out = ars(&["train", "--env", "figure-eight", "--policy", spec, "--out", "/nonexistent/never"]);
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--policy") && err.contains(want), "{spec}: {err}");
+    }
+}
+
+/// Trains, stops and resumes, evaluates; returns the final policy file.
+fn stop_resume_eval(tag: &str, policy: &[&str]) -> serde_json::Value {
+    let tmp = std::env::temp_dir().join(format!("pmtg-ars-cli-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     let (a, b, e) = (tmp.join("a"), tmp.join("b"), tmp.join("eval"));
-    let common =
-        ["train", "--env", "figure-eight", "--max-rollouts", "80", "--seed", "4", "--config", "episode_steps=200"];
+    let common = [
+        &["train", "--env", "figure-eight", "--max-rollouts", "80", "--seed", "4", "--config", "episode_steps=200"][..],
+        policy,
+    ]
+    .concat();
     let out = ars(&[&common[..], &["--out", a.to_str().unwrap()]].concat());
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let out = ars(&[&common[..], &["--out", b.to_str().unwrap(), "--stop-after", "2"]].concat());
@@ -60,5 +96,8 @@ fn stop_resume_eval_and_refuse_overwrite() {
     let out = ars(&[&common[..], &["--out", a.to_str().unwrap()]].concat());
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a run"));
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("policy.json")).unwrap()).unwrap();
     std::fs::remove_dir_all(&tmp).unwrap();
+    file
 }

@@ -6,6 +6,8 @@
 //!   environments (the environments themselves are the `pmtg-envs` crate).
 //! * [`session`]: batched sessions with seeding and Gymnasium-style autoreset.
 //! * [`contract`]: the generic contract every environment must pass.
+//! * [`policy`]: the linear and MLP policies ARS trains and the server can run;
+//!   [`stats`]: the running observation statistics of their normaliser.
 //!
 //! Nothing here knows about gRPC (the server decodes, calls and encodes) or
 //! about a physics engine (rapier3d lives in `pmtg-envs`).
@@ -15,10 +17,12 @@ pub mod contract;
 pub mod env;
 pub mod error;
 pub mod pmtg;
+pub mod policy;
 pub mod rng;
 pub mod rollout;
 pub mod session;
 pub mod spec;
+pub mod stats;
 pub mod tg;
 
 pub use config::{Config, ConfigKey, ConfigSchema, Overrides, Value};

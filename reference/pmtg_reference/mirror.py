@@ -352,15 +352,27 @@ class MirrorEnv:
             self.env = None
 
 
-def linear_policy(policy: dict):
-    """`pmtg-ars`'s linear policy (ars/src/policy.rs) from a policy file."""
-    w = np.array(policy["weights"], dtype=float)
+def make_policy(policy: dict):
+    """`pmtg-ars`'s policy (core/src/policy.rs) from a policy file: format 1
+    (linear) or 2 (`architecture` linear or `mlp:W1,W2:tanh|relu`, with `layers`)."""
     mean = np.array(policy["obs_mean"], dtype=float)
     std = np.array(policy["obs_std"], dtype=float)
     output = policy["output"]
+    arch = policy.get("architecture", "linear")
+    if arch == "linear":
+        layers = [(np.array(policy["weights"], dtype=float), None)]
+        activation = None
+    else:
+        layers = [(np.array(l["weights"], dtype=float), np.array(l["bias"], dtype=float)) for l in policy["layers"]]
+        activation = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}[arch.rsplit(":", 1)[1]]
 
     def act(obs, low, high):
-        z = w @ ((np.asarray(obs, dtype=np.float64) - mean) / std)
+        x = (np.asarray(obs, dtype=np.float64) - mean) / std
+        for k, (w, b) in enumerate(layers):
+            x = w @ x if b is None else w @ x + b
+            if k + 1 < len(layers):
+                x = activation(x)
+        z = x
         a = np.clip(z, low, high) if output == "clip" else low + (np.tanh(z) + 1) / 2 * (high - low)
         return np.clip(a.astype(np.float32), low.astype(np.float32), high.astype(np.float32))
 
@@ -384,7 +396,7 @@ def run_policy(path: str, seed: int, pushes: bool = True, **reference_overrides)
     config = dict(policy["config"])
     config["pushes"] = pushes
     env = MirrorEnv(config, **reference_overrides)
-    act = linear_policy(policy)
+    act = make_policy(policy)
     low, high = action_bounds(env.c)
     obs = env.reset(seed)
     x0 = env.env.minitaur.GetBasePosition()[0]

@@ -9,6 +9,7 @@ one of them starts passing, so the mark cannot go stale silently.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from pmtg_reference import mirror, suite
@@ -83,3 +84,20 @@ def test_a_policy_file_runs_in_the_mirror():
     r = mirror.run_policy(f.name, seed=1000003)
     assert r["steps"] == 300 and not r["fell"]
     assert 0.0 <= r["speed_error"] < 0.4
+
+
+def test_the_mirror_runs_mlp_policy_files_as_pmtg_ars_does():
+    """The hand-computed MLP example of core/src/policy.rs's unit test, as a
+    format-2 policy file: the mirror's forward pass gives the same actions."""
+    policy = {
+        "format": 2, "architecture": "mlp:2:relu", "output": "clip",
+        "obs_mean": [0.0, 0.0], "obs_std": [1.0, 2.0],
+        "layers": [{"weights": [[1.0, -1.0], [0.5, 0.5]], "bias": [0.0, -10.0]},
+                   {"weights": [[1.0, 0.0], [0.0, 1.0]], "bias": [0.25, 1.0]}],
+    }
+    act = mirror.make_policy(policy)
+    low, high = np.array([-1.0, 0.0]), np.array([1.0, 4.0])
+    for obs, want in [([0.5, 2.0], [0.25, 1.0]), ([-0.5, 0.0], [0.25, 1.0]), ([2.0, -2.0], [1.0, 1.0])]:
+        assert act(np.array(obs), low, high).tolist() == want
+    linear = {"weights": [[1.0, 0.0], [0.0, 10.0]], "obs_mean": [1.0, 0.0], "obs_std": [2.0, 1.0], "output": "clip"}
+    assert mirror.make_policy(linear)(np.array([3.0, 0.2]), low, high).tolist() == [1.0, 2.0]

@@ -54,12 +54,10 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
     }
     let targets: Vec<String> = a.target.into_iter().collect();
     let mut b = backend(&targets, &p.env, &overrides)?;
-    let inputs = b.spec().observation.dim();
-    if p.weights.len() != b.spec().action.dim() || p.weights.iter().any(|r| r.len() != inputs) {
-        return Err(format!("{}: weights are not {} x {inputs}", a.policy.display(), b.spec().action.dim()));
-    }
-    let job = crate::backend::Job { weights: p.weights.concat(), seed: a.seed, record: true };
-    let r = b.run(&[job], &p.obs_mean, &p.obs_std, p.output)?.remove(0);
+    let (inputs, outputs) = (b.spec().observation.dim(), b.spec().action.dim());
+    let params = p.params(inputs, outputs).map_err(|e| format!("{}: {e}", a.policy.display()))?;
+    let job = crate::backend::Job { params, seed: a.seed, record: true };
+    let r = b.run(&[job], &p.frozen()).map_err(|e| format!("{}: {e}", a.policy.display()))?.remove(0);
     let e = Eval::of(&r, &b.spec().info_keys);
     std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
     let mut trace = format!("step,{}\n", b.spec().info_keys.join(","));

@@ -9,8 +9,8 @@
 use std::path::{Path, PathBuf};
 
 use crate::backend::{Backend, InProcess, Remote};
-use crate::policy::Output;
 use crate::trainer::{Eval, Hyper};
+use pmtg_core::policy::{Architecture, Output};
 use pmtg_core::{Overrides, Value};
 
 pub mod eval;
@@ -44,6 +44,10 @@ pub(crate) fn parse_output(s: &str) -> Result<Output, String> {
         "tanh" => Ok(Output::Tanh),
         _ => Err(format!("{s:?} is not clip or tanh")),
     }
+}
+
+pub(crate) fn parse_architecture(s: &str) -> Result<Architecture, String> {
+    s.parse()
 }
 
 #[derive(Debug, Default, serde::Deserialize)]

@@ -6,11 +6,11 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use super::{FileConfig, backend, fmt_eval, overrides_of, parse_output, read_file_config, say};
-use crate::policy::Output;
+use super::{FileConfig, backend, fmt_eval, overrides_of, parse_architecture, parse_output, read_file_config, say};
 use crate::trainer::TrainState;
 use pmtg_core::Overrides;
 use pmtg_core::config::parse_overrides;
+use pmtg_core::policy::{Architecture, Output};
 
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
@@ -50,6 +50,10 @@ pub struct TrainArgs {
     /// Policy output mapping: clip or tanh (default clip).
     #[arg(long, value_parser = parse_output)]
     pub output: Option<Output>,
+    /// Policy: linear (default, the paper's ARS) or an MLP, mlp:W1,W2[:tanh|:relu]
+    /// (e.g. mlp:64,64; widths 1-200, 1-4 hidden layers; tanh by default).
+    #[arg(long, value_parser = parse_architecture)]
+    pub policy: Option<Architecture>,
     /// Run folder: policy.json (the latest), best-policy.json (the best evaluation's), state.json
     /// and curve.csv, rewritten after every iteration.
     #[arg(long, default_value = "runs/ars")]
@@ -88,7 +92,7 @@ pub fn run(a: TrainArgs) -> Result<(), String> {
         macro_rules! set {
             ($($f:ident),*) => { $( if let Some(v) = a.$f { hyper.$f = v; } )* };
         }
-        set!(directions, top, step_size, noise, seed, max_rollouts, output);
+        set!(directions, top, step_size, noise, seed, max_rollouts, output, policy);
         hyper.validate()?;
         let mut overrides: Overrides = file.env.unwrap_or_default();
         parse_overrides(&a.config, "--config", &mut overrides)?;
@@ -100,8 +104,9 @@ pub fn run(a: TrainArgs) -> Result<(), String> {
     };
     let where_ = if a.target.is_empty() { "in-process".to_owned() } else { format!("on {}", a.target.join(", ")) };
     say(&format!(
-        "training {} ({} inputs x {} outputs = {} weights) {where_}: {} directions, top {}, step {}, noise {}, seed {}, budget {} rollouts",
+        "training {} ({} policy, {} inputs x {} outputs, {} parameters) {where_}: {} directions, top {}, step {}, noise {}, seed {}, budget {} rollouts",
         state.env,
+        state.architecture,
         state.inputs,
         state.outputs,
         state.weights.len(),

@@ -1,4 +1,6 @@
-//! Running observation statistics (Welford, mergeable), as ARS V2 uses them.
+//! Running observation statistics (Welford, mergeable), as ARS V2's
+//! normaliser uses them; also kept as plain sums and sums of squares for
+//! clients that want those.
 
 use serde::{Deserialize, Serialize};
 
@@ -28,6 +30,14 @@ impl RunningStats {
             *m += d / self.count;
             *s += d * (v - *m);
         }
+    }
+
+    /// The per-element sums and sums of squares of the samples
+    /// (`mean * count` and `m2 + count * mean^2`).
+    pub fn sums(&self) -> (Vec<f64>, Vec<f64>) {
+        let sum = self.mean.iter().map(|m| m * self.count).collect();
+        let sum_sq = self.mean.iter().zip(&self.m2).map(|(m, s)| s + self.count * m * m).collect();
+        (sum, sum_sq)
     }
 
     /// Merges another set of statistics (Chan et al.).
