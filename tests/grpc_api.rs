@@ -109,7 +109,7 @@ async fn every_error_is_a_precise_status() {
     let mut raw = c.raw();
     let mut req = create_request("figure-eight", &none, 1, &SeedSpec::Continue, AutoresetMode::NextStep);
     req.client_protocol_version = "2.0".into();
-    assert_status(raw.create_session(req).await, Code::FailedPrecondition, &["2.0", "1.0"]);
+    assert_status(raw.create_session(req).await, Code::FailedPrecondition, &["2.0", pmtg_proto::PROTOCOL_VERSION]);
     let mut req = create_request("figure-eight", &none, 1, &SeedSpec::Base(3), AutoresetMode::NextStep);
     req.seeds = vec![4];
     assert_status(raw.create_session(req).await, Code::InvalidArgument, &["mutually exclusive"]);

@@ -1,12 +1,13 @@
 //! Where rollouts run: in this process (rayon over all cores) or on one or
-//! more pmtg-servers (one batched session per server, stepped in lockstep).
-//! Both give bit-identical returns for the same jobs.
+//! more pmtg-servers (`RunEpisodes`: the policy's weights go to the server,
+//! whole episodes run there). Both give bit-identical returns for the same jobs.
 
 use std::sync::Arc;
 
-use pmtg_core::rollout::{Episode, run_episodes};
-use pmtg_core::{AutoresetMode, Config, EnvKind, EnvSpec, Overrides, SeedSpec, Session};
-use pmtg_proto::client::{Blocking, Client, RemoteSession};
+use pmtg_core::rollout::{Episode, run_policy_episode};
+use pmtg_core::{Config, EnvKind, EnvSpec, Overrides};
+use pmtg_proto::client::Client;
+use pmtg_proto::codec::{decode_f32, policy_to_proto, stats_from_result};
 use rayon::prelude::*;
 
 pub use pmtg_core::policy::Frozen;
@@ -74,15 +75,17 @@ impl InProcess {
     }
 
     fn rollout(&self, job: &Job, mut policy: Policy) -> Result<RolloutResult, String> {
-        let mut session =
-            Session::new("ars", self.kind.as_ref(), self.config.values(), vec![job.seed], AutoresetMode::NextStep)
-                .map_err(|e| e.to_string())?;
-        let mut stats = RunningStats::new(self.spec.observation.dim());
-        let mut episodes = run_episodes(&mut session, &self.spec, &[job.seed], &[job.record], |_, obs, action| {
-            stats.push(obs);
-            policy.act(obs, action);
-        })?;
-        Ok(RolloutResult::of(episodes.remove(0), stats))
+        let r = run_policy_episode(
+            self.kind.as_ref(),
+            &self.config,
+            &self.spec,
+            job.seed,
+            &mut policy,
+            job.record,
+            &|| false,
+        )
+        .map_err(|e| format!("{e:?}"))?;
+        Ok(RolloutResult::of(r.episode, r.stats))
     }
 }
 
@@ -104,19 +107,21 @@ impl Backend for InProcess {
     }
 }
 
-/// Rollouts on pmtg-servers: job `j` goes to target `j mod T`; each target
-/// runs its share as one batched session stepped in lockstep by
-/// [`run_episodes`] (one thread per target).
+/// Rollouts on pmtg-servers, through `RunEpisodes`: each job is one call
+/// (its own weights, one seed) to target `j mod T`, all in flight at once;
+/// the servers run the episodes on their cores and send back the return,
+/// the observation statistics and, for evaluations, the info rows. The
+/// episode is the one [`InProcess`] runs (`run_policy_episode` on both
+/// sides), so the curve is the same.
 #[derive(Debug)]
 pub struct Remote {
     rt: tokio::runtime::Runtime,
     clients: Vec<Client>,
+    targets: Vec<String>,
     env_id: String,
     overrides: Overrides,
     config: Config,
     spec: EnvSpec,
-    /// (target, batch size) -> session.
-    sessions: std::collections::HashMap<(usize, usize), RemoteSession>,
 }
 
 impl Remote {
@@ -142,28 +147,12 @@ impl Remote {
         Ok(Self {
             rt,
             clients,
+            targets: targets.to_vec(),
             env_id: env_id.to_owned(),
             overrides: overrides.clone(),
             config,
             spec,
-            sessions: Default::default(),
         })
-    }
-
-    /// The session for a share of `size` jobs on `target` (created on first use).
-    fn take_session(&mut self, target: usize, size: usize) -> Result<RemoteSession, String> {
-        if let Some(s) = self.sessions.remove(&(target, size)) {
-            return Ok(s);
-        }
-        self.rt
-            .block_on(self.clients[target].create(
-                &self.env_id,
-                &self.overrides,
-                size,
-                &SeedSpec::Base(0),
-                AutoresetMode::NextStep,
-            ))
-            .map_err(|e| format!("create session on target {target}: {}", e.message()))
     }
 }
 
@@ -175,56 +164,52 @@ impl Backend for Remote {
         &self.config
     }
     fn run(&mut self, jobs: &[Job], frozen: &Frozen) -> Result<Vec<RolloutResult>, String> {
-        let t = self.clients.len();
-        let policies: Vec<Policy> =
-            jobs.iter().map(|j| policy(frozen, &j.params, &self.spec)).collect::<Result<_, _>>()?;
-        let mut shares: Vec<Vec<(usize, Job, Policy)>> = (0..t).map(|_| Vec::new()).collect();
-        for (j, (job, policy)) in jobs.iter().zip(policies).enumerate() {
-            shares[j % t].push((j, job.clone(), policy));
+        let (inputs, outputs, ik) = (self.spec.observation.dim(), self.spec.action.dim(), self.spec.info_keys.len());
+        let mut calls = tokio::task::JoinSet::new();
+        for (j, job) in jobs.iter().enumerate() {
+            // Checked here too, so a bad policy is this process's error, not a server's.
+            policy(frozen, &job.params, &self.spec)?;
+            let t = j % self.clients.len();
+            let client = self.clients[t].clone();
+            let message = policy_to_proto(frozen, &job.params, inputs, outputs);
+            let (env, overrides, target) = (self.env_id.clone(), self.overrides.clone(), self.targets[t].clone());
+            let (seed, record) = (job.seed, job.record);
+            calls.spawn_on(
+                async move {
+                    let r = client.run_episodes(&env, &overrides, message, &[seed], record).await;
+                    (j, r.map_err(|e| format!("--target {target}: RunEpisodes: {}", e.message())))
+                },
+                self.rt.handle(),
+            );
         }
-        let mut taken = Vec::new();
-        for (target, share) in shares.into_iter().enumerate().filter(|(_, s)| !s.is_empty()) {
-            let key = (target, share.len());
-            taken.push((key, self.take_session(target, share.len())?, share));
-        }
-        let (handle, spec) = (self.rt.handle().clone(), &self.spec);
-        let finished: Vec<_> = std::thread::scope(|scope| {
-            let threads: Vec<_> = taken
-                .into_iter()
-                .map(|(key, session, share)| {
-                    let handle = handle.clone();
-                    scope.spawn(move || {
-                        let mut env = Blocking { handle, session };
-                        let (share, mut policies): (Vec<(usize, Job)>, Vec<Policy>) =
-                            share.into_iter().map(|(j, job, p)| ((j, job), p)).unzip();
-                        let seeds: Vec<u64> = share.iter().map(|(_, j)| j.seed).collect();
-                        let record: Vec<bool> = share.iter().map(|(_, j)| j.record).collect();
-                        let mut stats: Vec<RunningStats> =
-                            (0..share.len()).map(|_| RunningStats::new(spec.observation.dim())).collect();
-                        let r = run_episodes(&mut env, spec, &seeds, &record, |i, obs, action| {
-                            stats[i].push(obs);
-                            policies[i].act(obs, action);
-                        })
-                        .map(|eps| {
-                            share
-                                .iter()
-                                .map(|(j, _)| *j)
-                                .zip(eps.into_iter().zip(stats).map(|(e, s)| RolloutResult::of(e, s)))
-                                .collect::<Vec<_>>()
-                        });
-                        (key, env.session, r)
-                    })
-                })
-                .collect();
-            threads.into_iter().map(|h| h.join().expect("a rollout thread panicked")).collect()
-        });
         let mut all: Vec<Option<RolloutResult>> = vec![None; jobs.len()];
-        for (key, session, r) in finished {
-            self.sessions.insert(key, session);
-            for (j, res) in r? {
-                all[j] = Some(res);
+        self.rt.block_on(async {
+            while let Some(joined) = calls.join_next().await {
+                let (j, r) = joined.map_err(|e| format!("a RunEpisodes task failed: {e}"))?;
+                let e = r?.remove(0);
+                let infos = if jobs[j].record {
+                    let flat = decode_f32(&e.infos).ok_or("RunEpisodes: infos are not float32")?;
+                    if flat.len() != e.steps as usize * ik {
+                        return Err(format!(
+                            "RunEpisodes: {} info values for {} steps of {ik} keys",
+                            flat.len(),
+                            e.steps
+                        ));
+                    }
+                    Some(flat.chunks(ik.max(1)).map(<[f32]>::to_vec).collect())
+                } else {
+                    None
+                };
+                all[j] = Some(RolloutResult {
+                    ret: e.episode_return,
+                    steps: e.steps as usize,
+                    terminated: e.fell,
+                    stats: stats_from_result(&e),
+                    infos,
+                });
             }
-        }
+            Ok::<_, String>(())
+        })?;
         all.into_iter().map(|r| r.ok_or_else(|| "a rollout returned no result".to_owned())).collect()
     }
 }

@@ -101,12 +101,8 @@ impl Eval {
     /// From a recorded rollout and the env's info keys.
     pub fn of(r: &RolloutResult, info_keys: &[String]) -> Self {
         let ix = |k: &str| info_keys.iter().position(|x| x == k);
-        let mean_abs_speed_error = match (ix("forward_speed"), ix("target_speed"), &r.infos) {
-            (Some(v), Some(t), Some(rows)) if !rows.is_empty() => {
-                Some(rows.iter().map(|row| f64::from((row[v] - row[t]).abs())).sum::<f64>() / rows.len() as f64)
-            }
-            _ => None,
-        };
+        let mean_abs_speed_error =
+            r.infos.as_deref().and_then(|rows| pmtg_core::rollout::mean_abs_speed_error(info_keys, rows));
         let final_yaw = match (ix("yaw"), &r.infos) {
             (Some(y), Some(rows)) => rows.last().map(|row| f64::from(row[y])),
             _ => None,

@@ -4,8 +4,12 @@
 //! evaluation, the TG search and the remote backend all run it, so an
 //! episode means the same thing everywhere.
 
-use crate::session::{ResetOutput, SeedSpec, Session, StepOutput};
+use crate::config::Config;
+use crate::env::EnvKind;
+use crate::policy::Policy;
+use crate::session::{AutoresetMode, ResetOutput, SeedSpec, Session, StepOutput};
 use crate::spec::EnvSpec;
+use crate::stats::RunningStats;
 
 /// A batch of envs that can be reset with one seed per env and stepped with
 /// one action per env (row-major `num_envs x action_dim`).
@@ -99,6 +103,87 @@ pub fn run_episodes(
         obs = out.observations;
     }
     Ok(episodes)
+}
+
+/// Mean `|forward_speed - target_speed|` over recorded info `rows`, for envs
+/// whose `info_keys` have both (the paper's speed-tracking metric); `None`
+/// otherwise or without rows.
+pub fn mean_abs_speed_error(info_keys: &[String], rows: &[Vec<f32>]) -> Option<f64> {
+    let ix = |k: &str| info_keys.iter().position(|x| x == k);
+    match (ix("forward_speed"), ix("target_speed")) {
+        (Some(v), Some(t)) if !rows.is_empty() => {
+            Some(rows.iter().map(|row| f64::from((row[v] - row[t]).abs())).sum::<f64>() / rows.len() as f64)
+        }
+        _ => None,
+    }
+}
+
+/// What [`run_policy_episode`] gave: the episode and the statistics of the
+/// observations the policy acted on (one per step, the reset's included).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyEpisode {
+    /// The episode.
+    pub episode: Episode,
+    /// Its observations' running statistics.
+    pub stats: RunningStats,
+}
+
+/// Why [`run_policy_episode`] did not finish.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RolloutStop {
+    /// `stop()` said so (the caller went away).
+    Cancelled,
+    /// The env failed (a bug: the config was resolved before).
+    Failed(String),
+}
+
+/// A one-env session that refuses to step once `stop()` is true.
+struct Stoppable<'a> {
+    session: Session,
+    stop: &'a dyn Fn() -> bool,
+    stopped: bool,
+}
+
+impl BatchEnv for Stoppable<'_> {
+    fn reset_each(&mut self, seeds: &[u64]) -> Result<ResetOutput, String> {
+        self.session.reset_each(seeds)
+    }
+    fn step_all(&mut self, actions: &[f32]) -> Result<StepOutput, String> {
+        if (self.stop)() {
+            self.stopped = true;
+            return Err("cancelled".into());
+        }
+        self.session.step_all(actions)
+    }
+}
+
+/// One episode of `policy` from `seed` on a fresh one-env session of `kind`
+/// under the resolved `config` (with `spec`), through [`run_episodes`]:
+/// the rollout `pmtg-ars` runs in-process and the server runs for
+/// `RunEpisodes`, so both give the same bits. `stop` is asked before every
+/// step.
+pub fn run_policy_episode(
+    kind: &dyn EnvKind,
+    config: &Config,
+    spec: &EnvSpec,
+    seed: u64,
+    policy: &mut Policy,
+    record: bool,
+    stop: &dyn Fn() -> bool,
+) -> Result<PolicyEpisode, RolloutStop> {
+    let session = Session::new("rollout", kind, config.values(), vec![seed], AutoresetMode::NextStep)
+        .map_err(|e| RolloutStop::Failed(e.to_string()))?;
+    let mut env = Stoppable { session, stop, stopped: false };
+    let mut stats = RunningStats::new(spec.observation.dim());
+    let r = run_episodes(&mut env, spec, &[seed], &[record], |_, obs, action| {
+        stats.push(obs);
+        policy.act(obs, action);
+    });
+    match r {
+        Ok(mut eps) => Ok(PolicyEpisode { episode: eps.remove(0), stats }),
+        Err(_) if env.stopped => Err(RolloutStop::Cancelled),
+        Err(e) => Err(RolloutStop::Failed(e)),
+    }
 }
 
 #[cfg(test)]

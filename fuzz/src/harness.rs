@@ -1,11 +1,11 @@
 //! One fuzz input through request decoding and validation, without a
 //! network: the first byte picks the message (create, describe, step,
-//! reset), the rest is its protobuf encoding. Whatever the bytes, decoding
+//! reset, run-episodes), the rest is its protobuf encoding. Whatever the bytes, decoding
 //! and the domain either accept the request or refuse it with a client-error
 //! status; a panic, an INTERNAL or UNKNOWN status, an empty message or a
 //! non-finite number in an accepted answer is a bug (the function panics).
 //! Decoding is the service's own path (`pmtg_proto::codec::decode_create`,
-//! `decode_reset`, `decode_actions`), and a refusal is classified by the
+//! `decode_reset`, `decode_actions`, `policy_from_proto`), and a refusal is classified by the
 //! server's own status mapping for domain errors (`pmtg_proto::status`), so
 //! the fuzzer tests what the server runs without linking the server.
 //!
@@ -16,7 +16,7 @@
 use pmtg_core::{AutoresetMode, EnvError, SeedSpec, Session};
 use prost::Message;
 
-use pmtg_proto::codec::{decode_actions, decode_create, decode_reset, overrides_from_proto};
+use pmtg_proto::codec::{decode_actions, decode_create, decode_reset, overrides_from_proto, policy_from_proto};
 use pmtg_proto::proto;
 use pmtg_proto::status::{code_of, is_client_error};
 
@@ -43,7 +43,7 @@ fn session() -> Session {
 /// Runs one input; panics on a bug.
 pub fn one_input(data: &[u8]) {
     let Some((&which, body)) = data.split_first() else { return };
-    match which % 4 {
+    match which % 5 {
         0 => {
             let Ok(req) = proto::CreateSessionRequest::decode(body) else { return };
             let req = match decode_create(req) {
@@ -103,6 +103,35 @@ pub fn one_input(data: &[u8]) {
                 Err(e) => refused(e),
             }
         }
+        4 => {
+            // A RunEpisodes policy for the figure-eight's default spec (4
+            // observations, 4 actions): decoded and built as the service does,
+            // then it acts on a few observations (the episodes themselves are
+            // the env's, fuzzed above).
+            let Ok(req) = proto::RunEpisodesRequest::decode(body) else { return };
+            let Some(policy) = req.policy else { return };
+            let catalog = pmtg_envs::catalog();
+            let kind = catalog.get("figure-eight").expect("hosted");
+            let (_, spec) = pmtg_core::env::describe(kind.as_ref(), &Default::default()).expect("default spec");
+            let (frozen, params) = match policy_from_proto(policy, 4, 4) {
+                Ok(p) => p,
+                Err(e) => return refused(e),
+            };
+            let mut p = match pmtg_core::policy::Policy::new("policy", frozen, params, 4, &spec.action) {
+                Ok(p) => p,
+                Err(e) => return refused(e),
+            };
+            let mut a = [0.0f32; 4];
+            for obs in [[0.0f32; 4], [1.0, -1.0, 0.5, -0.5], [f32::MAX, f32::MIN, 1e-30, -1e30]] {
+                p.act(&obs, &mut a);
+                for (i, v) in a.iter().enumerate() {
+                    assert!(
+                        *v >= spec.action.low[i] && *v <= spec.action.high[i],
+                        "action {i} = {v} outside the bounds"
+                    );
+                }
+            }
+        }
         _ => {
             let Ok(req) = proto::ResetRequest::decode(body) else { return };
             let mut s = session();
@@ -142,6 +171,14 @@ mod tests {
         let reset =
             proto::ResetRequest { session_id: "x".into(), seed: Some(3), seeds: vec![], reset_mask: vec![1, 0] };
         valid.push([vec![3u8], reset.encode_to_vec()].concat());
+        let policy = proto::Policy {
+            kind: Some(proto::policy::Kind::Linear(proto::LinearPolicy { weights: vec![0.25; 16] })),
+            obs_mean: vec![0.0; 4],
+            obs_std: vec![1.0; 4],
+            output: proto::PolicyOutput::Tanh as i32,
+        };
+        let run = proto::RunEpisodesRequest { policy: Some(policy), seeds: vec![1], ..Default::default() };
+        valid.push([vec![4u8], run.encode_to_vec()].concat());
         for v in &valid {
             one_input(v);
         }

@@ -238,6 +238,39 @@ impl Client {
         Ok((Config::from_resolved(values), spec))
     }
 
+    /// Runs one episode of `policy` per seed on the server (`RunEpisodes`)
+    /// and returns the results in seed order. `record_infos` brings every
+    /// step's info row along (for evaluations).
+    pub async fn run_episodes(
+        &self,
+        env_id: &str,
+        overrides: &Overrides,
+        policy: proto::Policy,
+        seeds: &[u64],
+        record_infos: bool,
+    ) -> Result<Vec<proto::EpisodeResult>, Status> {
+        let req = proto::RunEpisodesRequest {
+            env_id: env_id.to_owned(),
+            config: config_to_proto(overrides),
+            policy: Some(policy),
+            seeds: seeds.to_vec(),
+            record_infos,
+        };
+        let mut stream = self.inner.clone().run_episodes(req).await?.into_inner();
+        let mut out: Vec<Option<proto::EpisodeResult>> = vec![None; seeds.len()];
+        while let Some(r) = stream.message().await? {
+            let i = r.index as usize;
+            let slot = out
+                .get_mut(i)
+                .ok_or_else(|| Status::data_loss(format!("RunEpisodes: result index {i} out of range")))?;
+            *slot = Some(r);
+        }
+        out.into_iter()
+            .enumerate()
+            .map(|(i, r)| r.ok_or_else(|| Status::data_loss(format!("RunEpisodes: no result for seed index {i}"))))
+            .collect()
+    }
+
     /// Opens a Session stream.
     pub async fn stream(&self) -> Result<StreamSession, Status> {
         let (tx, rx) = mpsc::channel(16);

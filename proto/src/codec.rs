@@ -5,6 +5,8 @@
 use std::collections::{BTreeMap, HashMap};
 
 use pmtg_core::config::KeyKind;
+use pmtg_core::policy::{Activation, Architecture, Frozen, Output};
+use pmtg_core::stats::RunningStats;
 use pmtg_core::{AutoresetMode, ConfigKey, EnvError, EnvSpec, Overrides, SeedSpec, TensorSpec, Value};
 
 use crate::proto;
@@ -214,9 +216,207 @@ pub fn decode_actions(bytes: &[u8], session: &pmtg_core::Session) -> Result<Vec<
     decode_f32(bytes).ok_or_else(|| session.action_shape_error(bytes.len()))
 }
 
+/// A policy as a `pmtg.v1.Policy` message: `frozen`'s shape and normaliser,
+/// `params` in `pmtg_core::policy`'s flat layout for `inputs` observations
+/// and `outputs` actions.
+pub fn policy_to_proto(frozen: &Frozen, params: &[f64], inputs: usize, outputs: usize) -> proto::Policy {
+    use proto::policy::Kind;
+    let kind = match &frozen.architecture {
+        Architecture::Linear => Kind::Linear(proto::LinearPolicy { weights: params.to_vec() }),
+        Architecture::Mlp { hidden, activation } => {
+            let mut at = 0;
+            let mut layers = Vec::new();
+            for (o, i, _) in frozen.architecture.layers(inputs, outputs) {
+                let weights = params[at..at + o * i].to_vec();
+                let bias = params[at + o * i..at + o * i + o].to_vec();
+                at += o * i + o;
+                layers.push(proto::MlpLayer { weights, bias });
+            }
+            let activation = match activation {
+                Activation::Tanh => proto::Activation::Tanh,
+                Activation::Relu => proto::Activation::Relu,
+            };
+            Kind::Mlp(proto::MlpPolicy {
+                hidden: hidden.iter().map(|&w| w as u32).collect(),
+                activation: activation as i32,
+                layers,
+            })
+        }
+    };
+    let output = match frozen.output {
+        Output::Clip => proto::PolicyOutput::Clip,
+        Output::Tanh => proto::PolicyOutput::Tanh,
+    };
+    proto::Policy {
+        kind: Some(kind),
+        obs_mean: frozen.mean.clone(),
+        obs_std: frozen.std.clone(),
+        output: output as i32,
+    }
+}
+
+fn bad(field: impl Into<String>, reason: impl Into<String>) -> EnvError {
+    EnvError::InvalidArgument { field: field.into(), reason: reason.into() }
+}
+
+fn finite(field: &str, v: &[f64]) -> Result<(), EnvError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(bad(format!("{field}[{i}]"), format!("value {} is not finite", v[i]))),
+        None => Ok(()),
+    }
+}
+
+/// Decodes a `pmtg.v1.Policy` for an env with `inputs` observations and
+/// `outputs` actions: its shape, normaliser and flat parameters. Every
+/// mismatch is INVALID_ARGUMENT naming the message's field (`policy.linear.weights`,
+/// `policy.mlp.layers[1].bias`, `policy.obs_std[3]`) and the size it needs.
+pub fn policy_from_proto(p: proto::Policy, inputs: usize, outputs: usize) -> Result<(Frozen, Vec<f64>), EnvError> {
+    use proto::policy::Kind;
+    let output = match proto::PolicyOutput::try_from(p.output) {
+        Ok(proto::PolicyOutput::Unspecified | proto::PolicyOutput::Clip) => Output::Clip,
+        Ok(proto::PolicyOutput::Tanh) => Output::Tanh,
+        Err(_) => return Err(bad("policy.output", format!("{} is not a PolicyOutput", p.output))),
+    };
+    let (architecture, params) = match p.kind {
+        None => return Err(bad("policy.kind", "set linear or mlp")),
+        Some(Kind::Linear(l)) => {
+            if l.weights.len() != inputs * outputs {
+                return Err(bad(
+                    "policy.linear.weights",
+                    format!(
+                        "{} values; the env needs [{outputs}, {inputs}] = {} (action_dim x obs_dim)",
+                        l.weights.len(),
+                        inputs * outputs
+                    ),
+                ));
+            }
+            finite("policy.linear.weights", &l.weights)?;
+            (Architecture::Linear, l.weights)
+        }
+        Some(Kind::Mlp(m)) => {
+            let activation = match proto::Activation::try_from(m.activation) {
+                Ok(proto::Activation::Tanh) => Activation::Tanh,
+                Ok(proto::Activation::Relu) => Activation::Relu,
+                _ => return Err(bad("policy.mlp.activation", format!("{} is not TANH or RELU", m.activation))),
+            };
+            let arch = Architecture::Mlp { hidden: m.hidden.iter().map(|&w| w as usize).collect(), activation };
+            arch.validate("policy.mlp")?;
+            let shapes = arch.layers(inputs, outputs);
+            if m.layers.len() != shapes.len() {
+                return Err(bad(
+                    "policy.mlp.layers",
+                    format!("{} layers; {} hidden layers need {}", m.layers.len(), m.hidden.len(), shapes.len()),
+                ));
+            }
+            let mut params = Vec::with_capacity(arch.param_count(inputs, outputs));
+            for (k, (l, (o, i, _))) in m.layers.into_iter().zip(shapes).enumerate() {
+                if l.weights.len() != o * i {
+                    return Err(bad(
+                        format!("policy.mlp.layers[{k}].weights"),
+                        format!("{} values; the layer needs [{o}, {i}] = {}", l.weights.len(), o * i),
+                    ));
+                }
+                if l.bias.len() != o {
+                    return Err(bad(
+                        format!("policy.mlp.layers[{k}].bias"),
+                        format!("{} values; the layer needs {o}", l.bias.len()),
+                    ));
+                }
+                finite(&format!("policy.mlp.layers[{k}].weights"), &l.weights)?;
+                finite(&format!("policy.mlp.layers[{k}].bias"), &l.bias)?;
+                params.extend(l.weights);
+                params.extend(l.bias);
+            }
+            (arch, params)
+        }
+    };
+    for (name, v) in [("obs_mean", &p.obs_mean), ("obs_std", &p.obs_std)] {
+        if v.len() != inputs {
+            return Err(bad(format!("policy.{name}"), format!("{} values; the observation has {inputs}", v.len())));
+        }
+        finite(&format!("policy.{name}"), v)?;
+    }
+    if let Some(i) = p.obs_std.iter().position(|&s| s <= 0.0) {
+        return Err(bad(format!("policy.obs_std[{i}]"), format!("value {} must be positive", p.obs_std[i])));
+    }
+    Ok((Frozen { architecture, mean: p.obs_mean, std: p.obs_std, output }, params))
+}
+
+/// An `EpisodeResult` for episode `index` (seed `seed`) of a RunEpisodes
+/// call on an env with `spec`; its info rows go along with `send_infos`.
+pub fn episode_to_proto(
+    index: usize,
+    seed: u64,
+    r: &pmtg_core::rollout::PolicyEpisode,
+    spec: &EnvSpec,
+    send_infos: bool,
+) -> proto::EpisodeResult {
+    let rows = r.episode.infos.as_deref().unwrap_or(&[]);
+    let (obs_sum, obs_sum_sq) = r.stats.sums();
+    proto::EpisodeResult {
+        index: index as u32,
+        seed,
+        episode_return: r.episode.ret,
+        steps: r.episode.steps as u32,
+        fell: r.episode.terminated,
+        mean_speed_error: pmtg_core::rollout::mean_abs_speed_error(&spec.info_keys, rows),
+        obs_count: r.stats.count as u64,
+        obs_sum,
+        obs_sum_sq,
+        obs_mean: r.stats.mean.clone(),
+        obs_m2: r.stats.m2.clone(),
+        infos: if send_infos { encode_f32(&rows.concat()) } else { Vec::new() },
+    }
+}
+
+/// The running statistics an `EpisodeResult` carries (Welford's mean and
+/// m2; the sums are for clients that want those).
+pub fn stats_from_result(r: &proto::EpisodeResult) -> RunningStats {
+    RunningStats { count: r.obs_count as f64, mean: r.obs_mean.clone(), m2: r.obs_m2.clone() }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn policies_round_trip_and_bad_ones_name_the_field() {
+        for arch in ["linear", "mlp:5,3:relu", "mlp:4:tanh"] {
+            let architecture: Architecture = arch.parse().unwrap();
+            let n = architecture.param_count(3, 2);
+            let params: Vec<f64> = (0..n).map(|k| k as f64 - 1.5).collect();
+            let frozen = Frozen { architecture, mean: vec![0.1; 3], std: vec![2.0; 3], output: Output::Tanh };
+            let p = policy_to_proto(&frozen, &params, 3, 2);
+            assert_eq!(policy_from_proto(p, 3, 2).unwrap(), (frozen, params));
+        }
+        let linear = |w: Vec<f64>, std: Vec<f64>| proto::Policy {
+            kind: Some(proto::policy::Kind::Linear(proto::LinearPolicy { weights: w })),
+            obs_mean: vec![0.0; 2],
+            obs_std: std,
+            output: 0,
+        };
+        let err = |p| policy_from_proto(p, 2, 2).unwrap_err().to_string();
+        assert!(
+            err(linear(vec![0.0; 3], vec![1.0; 2]))
+                .starts_with("policy.linear.weights: 3 values; the env needs [2, 2] = 4")
+        );
+        assert!(
+            err(linear(vec![0.0, f64::INFINITY, 0.0, 0.0], vec![1.0; 2]))
+                .starts_with("policy.linear.weights[1]: value inf")
+        );
+        assert!(err(linear(vec![0.0; 4], vec![1.0, 0.0])).starts_with("policy.obs_std[1]: value 0 must be positive"));
+        assert!(err(linear(vec![0.0; 4], vec![1.0, f64::NAN])).starts_with("policy.obs_std[1]: value NaN"));
+        assert!(err(proto::Policy { kind: None, ..linear(vec![], vec![]) }).starts_with("policy.kind"));
+        let mlp = proto::Policy {
+            kind: Some(proto::policy::Kind::Mlp(proto::MlpPolicy {
+                hidden: vec![300],
+                activation: proto::Activation::Tanh as i32,
+                layers: vec![],
+            })),
+            ..linear(vec![], vec![1.0; 2])
+        };
+        assert!(err(mlp).starts_with("policy.mlp.hidden[0]: width 300 is outside [1, 200]"));
+    }
 
     #[test]
     fn f32_round_trip_and_bad_length() {

@@ -34,6 +34,12 @@ pub enum ServerError {
     #[error("num_envs: {requested} exceeds max_envs_per_session = {limit}")]
     TooManyEnvs { requested: usize, limit: usize },
 
+    /// A RunEpisodes call with more seeds than the server runs in one call.
+    #[error(
+        "seeds: {requested} episodes exceed the server's max_rollouts_per_call = {limit}; split them over several calls"
+    )]
+    TooManyRollouts { requested: usize, limit: usize },
+
     /// A call ran past the server's call timeout; it may still have been applied.
     #[error(
         "session {session}: the call ran longer than the server's call timeout of {limit_seconds} s and may still have been applied; reset the session before stepping it again"
@@ -61,7 +67,7 @@ impl From<ServerError> for Status {
             ServerError::TooManyEnvs { .. } => Code::InvalidArgument,
             ServerError::ProtocolMismatch { .. } | ServerError::StateUnknown { .. } => Code::FailedPrecondition,
             ServerError::CallTimeout { .. } => Code::DeadlineExceeded,
-            ServerError::TooManySessions { .. } => Code::ResourceExhausted,
+            ServerError::TooManySessions { .. } | ServerError::TooManyRollouts { .. } => Code::ResourceExhausted,
             ServerError::ShuttingDown => Code::Unavailable,
         };
         let message = e.to_string();

@@ -37,6 +37,9 @@ struct Args {
     /// then accepts only a full reset (0: no limit).
     #[arg(long, default_value_t = Limits::default().call_timeout.map_or(0.0, |d| d.as_secs_f64()))]
     call_timeout: f64,
+    /// Most episodes (seeds) one RunEpisodes call may ask for; more is RESOURCE_EXHAUSTED.
+    #[arg(long, default_value_t = Limits::default().max_rollouts_per_call)]
+    max_rollouts_per_call: usize,
     /// Require `authorization: Bearer <token>` on every pmtg.v1 call, with the
     /// token read from this file's first line (or set PMTG_AUTH_TOKEN; never
     /// pass the token itself on the command line). Health checks stay open.
@@ -138,6 +141,7 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             idle_timeout: Duration::from_secs_f64(args.idle_timeout),
             max_message_bytes: args.max_message_bytes,
             call_timeout: (args.call_timeout > 0.0).then(|| Duration::from_secs_f64(args.call_timeout)),
+            max_rollouts_per_call: args.max_rollouts_per_call,
         },
         auth_token: token,
         tls,

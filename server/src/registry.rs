@@ -37,6 +37,8 @@ pub struct Limits {
     /// Longest a session call (reset, step) may run on the blocking pool before
     /// DEADLINE_EXCEEDED; the session then needs a full reset (`None`: no limit).
     pub call_timeout: Option<Duration>,
+    /// Most episodes (seeds) in one RunEpisodes call.
+    pub max_rollouts_per_call: usize,
 }
 
 impl Default for Limits {
@@ -47,7 +49,17 @@ impl Default for Limits {
             idle_timeout: Duration::from_secs(600),
             max_message_bytes: 16 * 1024 * 1024,
             call_timeout: Some(Duration::from_secs(60)),
+            max_rollouts_per_call: 1024,
         }
+    }
+}
+
+/// A running RunEpisodes episode, counted in the registry while it lives.
+pub(crate) struct EpisodeGuard<'a>(&'a std::sync::atomic::AtomicUsize);
+
+impl Drop for EpisodeGuard<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
     }
 }
 
@@ -112,6 +124,8 @@ pub struct Registry {
     limits: Limits,
     sessions: Mutex<HashMap<String, Arc<Entry>>>,
     shutting_down: AtomicBool,
+    /// RunEpisodes episodes running now.
+    running_episodes: std::sync::atomic::AtomicUsize,
     shutdown: tokio::sync::watch::Sender<bool>,
 }
 
@@ -123,6 +137,7 @@ impl Registry {
             limits,
             sessions: Mutex::new(HashMap::new()),
             shutting_down: AtomicBool::new(false),
+            running_episodes: std::sync::atomic::AtomicUsize::new(0),
             shutdown: tokio::sync::watch::channel(false).0,
         }
     }
@@ -152,6 +167,22 @@ impl Registry {
     pub fn begin_shutdown(&self) {
         self.shutting_down.store(true, Ordering::SeqCst);
         self.shutdown.send_replace(true);
+    }
+
+    /// RunEpisodes episodes running now.
+    pub fn running_episodes(&self) -> usize {
+        self.running_episodes.load(Ordering::SeqCst)
+    }
+
+    /// Counts one running episode until the guard is dropped.
+    pub(crate) fn episode_running(&self) -> EpisodeGuard<'_> {
+        self.running_episodes.fetch_add(1, Ordering::SeqCst);
+        EpisodeGuard(&self.running_episodes)
+    }
+
+    /// Whether shutdown has begun.
+    pub(crate) fn is_shutting_down(&self) -> bool {
+        self.shutting_down.load(Ordering::SeqCst)
     }
 
     /// Resolves once shutdown has begun (session streams end when idle).

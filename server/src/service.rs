@@ -11,9 +11,11 @@ use crate::PROTOCOL_VERSION;
 use crate::error::ServerError;
 use crate::registry::{CallKind, Registry};
 use pmtg_core::EnvError;
+use pmtg_core::policy::Policy;
+use pmtg_core::rollout::{RolloutStop, run_policy_episode};
 use pmtg_proto::codec::{
-    autoreset_to_proto, config_to_proto, decode_actions, decode_create, decode_reset, encode_f32, key_to_proto,
-    overrides_from_proto, spec_to_proto,
+    autoreset_to_proto, config_to_proto, decode_actions, decode_create, decode_reset, encode_f32, episode_to_proto,
+    key_to_proto, overrides_from_proto, policy_from_proto, spec_to_proto,
 };
 use pmtg_proto::proto::{self, env_service_server::EnvService};
 
@@ -116,6 +118,81 @@ impl EnvServiceImpl {
         })
     }
 
+    /// Checks a RunEpisodes request and starts its episodes on the blocking
+    /// pool (spread over rayon's threads); results arrive on the returned
+    /// stream as episodes finish. Once the stream is dropped (the client
+    /// cancelled or went away) the running episodes stop at their next step
+    /// and the others never start.
+    async fn do_run_episodes(
+        &self,
+        req: proto::RunEpisodesRequest,
+    ) -> Result<ReceiverStream<Result<proto::EpisodeResult, Status>>, ServerError> {
+        if self.registry.is_shutting_down() {
+            return Err(ServerError::ShuttingDown);
+        }
+        let kind = self.registry.catalog().get(&req.env_id)?.clone();
+        let overrides = overrides_from_proto(req.config)?;
+        let limit = self.registry.limits().max_rollouts_per_call;
+        if req.seeds.is_empty() {
+            return Err(EnvError::InvalidArgument {
+                field: "seeds".into(),
+                reason: "no episode seeds; give at least 1".into(),
+            }
+            .into());
+        }
+        if req.seeds.len() > limit {
+            return Err(ServerError::TooManyRollouts { requested: req.seeds.len(), limit });
+        }
+        let Some(policy) = req.policy else {
+            return Err(EnvError::InvalidArgument { field: "policy".into(), reason: "missing".into() }.into());
+        };
+        let describe_kind = kind.clone();
+        let (config, spec) = tokio::task::spawn_blocking(move || describe(describe_kind.as_ref(), &overrides))
+            .await
+            .map_err(|e| EnvError::Internal { session: "-".into(), message: e.to_string() })??;
+        let (inputs, outputs) = (spec.observation.dim(), spec.action.dim());
+        let (frozen, params) = policy_from_proto(policy, inputs, outputs)?;
+        let policy = Policy::new("policy", frozen, params, inputs, &spec.action)?;
+        let (seeds, send_infos) = (req.seeds, req.record_infos);
+        let (tx, rx) = mpsc::channel(seeds.len().min(64));
+        let env_id = req.env_id;
+        let registry = self.registry.clone();
+        tokio::task::spawn_blocking(move || {
+            let started = std::time::Instant::now();
+            // On rayon's pool (one thread per core, shared by every call), not
+            // on this blocking thread: many calls at once queue for the cores
+            // instead of each taking a thread of its own.
+            rayon::scope(|scope| {
+                for (i, &seed) in seeds.iter().enumerate() {
+                    let (tx, policy, kind, config, spec, registry) = (&tx, &policy, &kind, &config, &spec, &registry);
+                    scope.spawn(move |_| {
+                        if tx.is_closed() {
+                            return;
+                        }
+                        let _running = registry.episode_running();
+                        let mut p = policy.clone();
+                        let stop = || tx.is_closed();
+                        // Speed errors need the info rows; they are sent only when asked for.
+                        let msg = match run_policy_episode(kind.as_ref(), config, spec, seed, &mut p, true, &stop) {
+                            Ok(r) => Ok(episode_to_proto(i, seed, &r, spec, send_infos)),
+                            Err(RolloutStop::Cancelled) => return,
+                            Err(RolloutStop::Failed(message)) => {
+                                Err(Status::from(ServerError::from(EnvError::Internal {
+                                    session: "RunEpisodes".into(),
+                                    message,
+                                })))
+                            }
+                        };
+                        let _ = tx.blocking_send(msg);
+                    });
+                }
+            });
+            let cancelled = tx.is_closed();
+            tracing::debug!(env = %env_id, episodes = seeds.len(), cancelled, seconds = started.elapsed().as_secs_f64(), "RunEpisodes");
+        });
+        Ok(ReceiverStream::new(rx))
+    }
+
     fn do_close(&self, req: proto::CloseSessionRequest) -> Result<proto::CloseSessionResponse, ServerError> {
         self.registry.close(&req.session_id)?;
         Ok(proto::CloseSessionResponse {})
@@ -165,6 +242,8 @@ impl EnvService for EnvServiceImpl {
             open_sessions: self.registry.len() as u32,
             max_message_bytes: l.max_message_bytes as u64,
             auth_required: self.auth_required,
+            max_rollouts_per_call: l.max_rollouts_per_call as u32,
+            running_episodes: self.registry.running_episodes() as u32,
         }))
     }
 
@@ -199,6 +278,15 @@ impl EnvService for EnvServiceImpl {
         request: Request<proto::CloseSessionRequest>,
     ) -> Result<Response<proto::CloseSessionResponse>, Status> {
         Ok(Response::new(self.do_close(request.into_inner())?))
+    }
+
+    type RunEpisodesStream = ReceiverStream<Result<proto::EpisodeResult, Status>>;
+
+    async fn run_episodes(
+        &self,
+        request: Request<proto::RunEpisodesRequest>,
+    ) -> Result<Response<Self::RunEpisodesStream>, Status> {
+        Ok(Response::new(self.do_run_episodes(request.into_inner()).await?))
     }
 
     type SessionStream = ReceiverStream<Result<proto::SessionResponse, Status>>;

@@ -15,7 +15,7 @@ from . import errors
 from ._proto.pmtg.v1 import env_pb2 as pb
 from ._proto.pmtg.v1 import env_pb2_grpc as pb_grpc
 
-PROTOCOL_VERSION = "1.0"
+PROTOCOL_VERSION = "1.1"
 DEFAULT_TARGET = "127.0.0.1:50051"
 
 _AUTORESET = {

@@ -26,6 +26,18 @@ class AutoresetMode(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     AUTORESET_MODE_NEXT_STEP: _ClassVar[AutoresetMode]
     AUTORESET_MODE_SAME_STEP: _ClassVar[AutoresetMode]
     AUTORESET_MODE_DISABLED: _ClassVar[AutoresetMode]
+
+class PolicyOutput(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    POLICY_OUTPUT_UNSPECIFIED: _ClassVar[PolicyOutput]
+    POLICY_OUTPUT_CLIP: _ClassVar[PolicyOutput]
+    POLICY_OUTPUT_TANH: _ClassVar[PolicyOutput]
+
+class Activation(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    ACTIVATION_UNSPECIFIED: _ClassVar[Activation]
+    ACTIVATION_TANH: _ClassVar[Activation]
+    ACTIVATION_RELU: _ClassVar[Activation]
 DATA_TYPE_UNSPECIFIED: DataType
 DATA_TYPE_FLOAT32: DataType
 CONFIG_TYPE_UNSPECIFIED: ConfigType
@@ -37,6 +49,12 @@ AUTORESET_MODE_UNSPECIFIED: AutoresetMode
 AUTORESET_MODE_NEXT_STEP: AutoresetMode
 AUTORESET_MODE_SAME_STEP: AutoresetMode
 AUTORESET_MODE_DISABLED: AutoresetMode
+POLICY_OUTPUT_UNSPECIFIED: PolicyOutput
+POLICY_OUTPUT_CLIP: PolicyOutput
+POLICY_OUTPUT_TANH: PolicyOutput
+ACTIVATION_UNSPECIFIED: Activation
+ACTIVATION_TANH: Activation
+ACTIVATION_RELU: Activation
 
 class TensorSpec(_message.Message):
     __slots__ = ("name", "shape", "dtype", "low", "high", "element_names")
@@ -115,7 +133,7 @@ class GetServerInfoRequest(_message.Message):
     def __init__(self) -> None: ...
 
 class GetServerInfoResponse(_message.Message):
-    __slots__ = ("protocol_version", "server_version", "max_sessions", "max_envs_per_session", "idle_timeout_seconds", "open_sessions", "max_message_bytes", "auth_required")
+    __slots__ = ("protocol_version", "server_version", "max_sessions", "max_envs_per_session", "idle_timeout_seconds", "open_sessions", "max_message_bytes", "auth_required", "max_rollouts_per_call", "running_episodes")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     SERVER_VERSION_FIELD_NUMBER: _ClassVar[int]
     MAX_SESSIONS_FIELD_NUMBER: _ClassVar[int]
@@ -124,6 +142,8 @@ class GetServerInfoResponse(_message.Message):
     OPEN_SESSIONS_FIELD_NUMBER: _ClassVar[int]
     MAX_MESSAGE_BYTES_FIELD_NUMBER: _ClassVar[int]
     AUTH_REQUIRED_FIELD_NUMBER: _ClassVar[int]
+    MAX_ROLLOUTS_PER_CALL_FIELD_NUMBER: _ClassVar[int]
+    RUNNING_EPISODES_FIELD_NUMBER: _ClassVar[int]
     protocol_version: str
     server_version: str
     max_sessions: int
@@ -132,7 +152,9 @@ class GetServerInfoResponse(_message.Message):
     open_sessions: int
     max_message_bytes: int
     auth_required: bool
-    def __init__(self, protocol_version: _Optional[str] = ..., server_version: _Optional[str] = ..., max_sessions: _Optional[int] = ..., max_envs_per_session: _Optional[int] = ..., idle_timeout_seconds: _Optional[float] = ..., open_sessions: _Optional[int] = ..., max_message_bytes: _Optional[int] = ..., auth_required: _Optional[bool] = ...) -> None: ...
+    max_rollouts_per_call: int
+    running_episodes: int
+    def __init__(self, protocol_version: _Optional[str] = ..., server_version: _Optional[str] = ..., max_sessions: _Optional[int] = ..., max_envs_per_session: _Optional[int] = ..., idle_timeout_seconds: _Optional[float] = ..., open_sessions: _Optional[int] = ..., max_message_bytes: _Optional[int] = ..., auth_required: _Optional[bool] = ..., max_rollouts_per_call: _Optional[int] = ..., running_episodes: _Optional[int] = ...) -> None: ...
 
 class ListEnvsRequest(_message.Message):
     __slots__ = ()
@@ -313,3 +335,90 @@ class SessionResponse(_message.Message):
     close: CloseSessionResponse
     error: Error
     def __init__(self, create: _Optional[_Union[CreateSessionResponse, _Mapping]] = ..., reset: _Optional[_Union[ResetResponse, _Mapping]] = ..., step: _Optional[_Union[StepResponse, _Mapping]] = ..., close: _Optional[_Union[CloseSessionResponse, _Mapping]] = ..., error: _Optional[_Union[Error, _Mapping]] = ...) -> None: ...
+
+class LinearPolicy(_message.Message):
+    __slots__ = ("weights",)
+    WEIGHTS_FIELD_NUMBER: _ClassVar[int]
+    weights: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, weights: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class MlpLayer(_message.Message):
+    __slots__ = ("weights", "bias")
+    WEIGHTS_FIELD_NUMBER: _ClassVar[int]
+    BIAS_FIELD_NUMBER: _ClassVar[int]
+    weights: _containers.RepeatedScalarFieldContainer[float]
+    bias: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, weights: _Optional[_Iterable[float]] = ..., bias: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class MlpPolicy(_message.Message):
+    __slots__ = ("hidden", "activation", "layers")
+    HIDDEN_FIELD_NUMBER: _ClassVar[int]
+    ACTIVATION_FIELD_NUMBER: _ClassVar[int]
+    LAYERS_FIELD_NUMBER: _ClassVar[int]
+    hidden: _containers.RepeatedScalarFieldContainer[int]
+    activation: Activation
+    layers: _containers.RepeatedCompositeFieldContainer[MlpLayer]
+    def __init__(self, hidden: _Optional[_Iterable[int]] = ..., activation: _Optional[_Union[Activation, str]] = ..., layers: _Optional[_Iterable[_Union[MlpLayer, _Mapping]]] = ...) -> None: ...
+
+class Policy(_message.Message):
+    __slots__ = ("linear", "mlp", "obs_mean", "obs_std", "output")
+    LINEAR_FIELD_NUMBER: _ClassVar[int]
+    MLP_FIELD_NUMBER: _ClassVar[int]
+    OBS_MEAN_FIELD_NUMBER: _ClassVar[int]
+    OBS_STD_FIELD_NUMBER: _ClassVar[int]
+    OUTPUT_FIELD_NUMBER: _ClassVar[int]
+    linear: LinearPolicy
+    mlp: MlpPolicy
+    obs_mean: _containers.RepeatedScalarFieldContainer[float]
+    obs_std: _containers.RepeatedScalarFieldContainer[float]
+    output: PolicyOutput
+    def __init__(self, linear: _Optional[_Union[LinearPolicy, _Mapping]] = ..., mlp: _Optional[_Union[MlpPolicy, _Mapping]] = ..., obs_mean: _Optional[_Iterable[float]] = ..., obs_std: _Optional[_Iterable[float]] = ..., output: _Optional[_Union[PolicyOutput, str]] = ...) -> None: ...
+
+class RunEpisodesRequest(_message.Message):
+    __slots__ = ("env_id", "config", "policy", "seeds", "record_infos")
+    class ConfigEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: ConfigValue
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[_Union[ConfigValue, _Mapping]] = ...) -> None: ...
+    ENV_ID_FIELD_NUMBER: _ClassVar[int]
+    CONFIG_FIELD_NUMBER: _ClassVar[int]
+    POLICY_FIELD_NUMBER: _ClassVar[int]
+    SEEDS_FIELD_NUMBER: _ClassVar[int]
+    RECORD_INFOS_FIELD_NUMBER: _ClassVar[int]
+    env_id: str
+    config: _containers.MessageMap[str, ConfigValue]
+    policy: Policy
+    seeds: _containers.RepeatedScalarFieldContainer[int]
+    record_infos: bool
+    def __init__(self, env_id: _Optional[str] = ..., config: _Optional[_Mapping[str, ConfigValue]] = ..., policy: _Optional[_Union[Policy, _Mapping]] = ..., seeds: _Optional[_Iterable[int]] = ..., record_infos: _Optional[bool] = ...) -> None: ...
+
+class EpisodeResult(_message.Message):
+    __slots__ = ("index", "seed", "episode_return", "steps", "fell", "mean_speed_error", "obs_count", "obs_sum", "obs_sum_sq", "obs_mean", "obs_m2", "infos")
+    INDEX_FIELD_NUMBER: _ClassVar[int]
+    SEED_FIELD_NUMBER: _ClassVar[int]
+    EPISODE_RETURN_FIELD_NUMBER: _ClassVar[int]
+    STEPS_FIELD_NUMBER: _ClassVar[int]
+    FELL_FIELD_NUMBER: _ClassVar[int]
+    MEAN_SPEED_ERROR_FIELD_NUMBER: _ClassVar[int]
+    OBS_COUNT_FIELD_NUMBER: _ClassVar[int]
+    OBS_SUM_FIELD_NUMBER: _ClassVar[int]
+    OBS_SUM_SQ_FIELD_NUMBER: _ClassVar[int]
+    OBS_MEAN_FIELD_NUMBER: _ClassVar[int]
+    OBS_M2_FIELD_NUMBER: _ClassVar[int]
+    INFOS_FIELD_NUMBER: _ClassVar[int]
+    index: int
+    seed: int
+    episode_return: float
+    steps: int
+    fell: bool
+    mean_speed_error: float
+    obs_count: int
+    obs_sum: _containers.RepeatedScalarFieldContainer[float]
+    obs_sum_sq: _containers.RepeatedScalarFieldContainer[float]
+    obs_mean: _containers.RepeatedScalarFieldContainer[float]
+    obs_m2: _containers.RepeatedScalarFieldContainer[float]
+    infos: bytes
+    def __init__(self, index: _Optional[int] = ..., seed: _Optional[int] = ..., episode_return: _Optional[float] = ..., steps: _Optional[int] = ..., fell: _Optional[bool] = ..., mean_speed_error: _Optional[float] = ..., obs_count: _Optional[int] = ..., obs_sum: _Optional[_Iterable[float]] = ..., obs_sum_sq: _Optional[_Iterable[float]] = ..., obs_mean: _Optional[_Iterable[float]] = ..., obs_m2: _Optional[_Iterable[float]] = ..., infos: _Optional[bytes] = ...) -> None: ...

@@ -75,6 +75,11 @@ class EnvServiceStub:
                 request_serializer=pmtg_dot_v1_dot_env__pb2.SessionRequest.SerializeToString,
                 response_deserializer=pmtg_dot_v1_dot_env__pb2.SessionResponse.FromString,
                 _registered_method=True)
+        self.RunEpisodes = channel.unary_stream(
+                '/pmtg.v1.EnvService/RunEpisodes',
+                request_serializer=pmtg_dot_v1_dot_env__pb2.RunEpisodesRequest.SerializeToString,
+                response_deserializer=pmtg_dot_v1_dot_env__pb2.EpisodeResult.FromString,
+                _registered_method=True)
 
 
 class EnvServiceServicer:
@@ -147,6 +152,20 @@ class EnvServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def RunEpisodes(self, request, context):
+        """Runs whole episodes of one policy on the server, one per seed, without a
+        session, and streams one result per episode as it finishes (completion
+        order; `index` names the seed). For evolution strategies: ship the
+        weights, not every action. Bad input (a policy whose shapes do not match
+        the env's spec, NaN or infinite weights, a std that is not positive, no
+        seeds) is INVALID_ARGUMENT naming the field; more seeds than the server's
+        `max_rollouts_per_call` is RESOURCE_EXHAUSTED. Cancelling the call stops
+        the episodes that have not finished.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_EnvServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -189,6 +208,11 @@ def add_EnvServiceServicer_to_server(servicer, server):
                     servicer.Session,
                     request_deserializer=pmtg_dot_v1_dot_env__pb2.SessionRequest.FromString,
                     response_serializer=pmtg_dot_v1_dot_env__pb2.SessionResponse.SerializeToString,
+            ),
+            'RunEpisodes': grpc.unary_stream_rpc_method_handler(
+                    servicer.RunEpisodes,
+                    request_deserializer=pmtg_dot_v1_dot_env__pb2.RunEpisodesRequest.FromString,
+                    response_serializer=pmtg_dot_v1_dot_env__pb2.EpisodeResult.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -408,6 +432,33 @@ class EnvService:
             '/pmtg.v1.EnvService/Session',
             pmtg_dot_v1_dot_env__pb2.SessionRequest.SerializeToString,
             pmtg_dot_v1_dot_env__pb2.SessionResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def RunEpisodes(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_stream(
+            request,
+            target,
+            '/pmtg.v1.EnvService/RunEpisodes',
+            pmtg_dot_v1_dot_env__pb2.RunEpisodesRequest.SerializeToString,
+            pmtg_dot_v1_dot_env__pb2.EpisodeResult.FromString,
             options,
             channel_credentials,
             insecure,
