@@ -180,7 +180,7 @@ pub fn warped_leg_time(phi_leg: f64, beta: f64) -> f64 {
 /// Parameters: the policy sets `f` (Hz), `alpha` (rad), `h` (rad) every
 /// step as deltas from a nominal `(f0, alpha0, h0)` (the pre-optimised
 /// open-loop gait), so a policy that outputs zero runs the nominal gait; the
-/// sums are clamped to `f` in `[0, f_max]`, `alpha` in `[0, alpha_max]`, `h`
+/// sums are clamped to `f` in `[0, f_max]`, `alpha` in `[0, min(alpha_max, alpha_cap)]`, `h`
 /// in `h_range`.
 /// Output: `[S_0, E_0, S_1, E_1, S_2, E_2, S_3, E_3]` in leg order FL, BL, FR, BR.
 #[derive(Debug, Clone)]
@@ -205,6 +205,9 @@ pub struct LegTgParams {
     pub alpha_max: f32,
     /// Walking-height range (rad).
     pub h_range: (f32, f32),
+    /// The applied amplitude is clamped to at most this (rad; `alpha_max`
+    /// for no cap below the range); the deltas' bounds stay half the range.
+    pub alpha_cap: f32,
 }
 
 impl LegTg {
@@ -214,7 +217,7 @@ impl LegTg {
         let half = [p.f_max / 2.0, p.alpha_max / 2.0, (p.h_range.1 - p.h_range.0) / 2.0];
         let limits = [
             (0.0, f64::from(p.f_max)),
-            (0.0, f64::from(p.alpha_max)),
+            (0.0, f64::from(p.alpha_max.min(p.alpha_cap))),
             (f64::from(p.h_range.0), f64::from(p.h_range.1)),
         ];
         let nominal: [f64; 3] = std::array::from_fn(|i| p.nominal[i].clamp(limits[i].0, limits[i].1));
@@ -295,7 +298,8 @@ mod leg_tg_tests {
 
     const C: LegTgConstants =
         LegTgConstants { swing_center: 0.1, extension_amplitude: 0.3, extension_difference: 0.05, swing_fraction: 0.5 };
-    const P0: LegTgParams = LegTgParams { nominal: [0.0; 3], f_max: 3.0, alpha_max: 1.0, h_range: (-0.5, 1.0) };
+    const P0: LegTgParams =
+        LegTgParams { nominal: [0.0; 3], f_max: 3.0, alpha_max: 1.0, h_range: (-0.5, 1.0), alpha_cap: 1.0 };
 
     #[test]
     fn warped_time_matches_the_appendix_at_beta_one_half_and_is_continuous() {
@@ -349,6 +353,21 @@ mod leg_tg_tests {
         assert_eq!(tg.phase(), 0.0);
         assert!((out[1] - (0.2 + 0.05)).abs() < 1e-12 && (out[3] - (0.2 - 0.05)).abs() < 1e-12, "{out:?}");
         assert!(out.iter().step_by(2).all(|s| (s - 0.1).abs() < 1e-12));
+    }
+
+    #[test]
+    fn the_amplitude_cap_clamps_the_sum_and_keeps_the_deltas_bounds() {
+        let p = LegTgParams { nominal: [1.5, 0.3, 0.1], alpha_cap: 0.35, ..P0 };
+        let mut tg = LegTg::new(C, gait("walk").unwrap(), p);
+        assert_eq!(tg.params()[1].high, 0.5, "the delta's bound is still half the range");
+        let mut out = [0.0; 8];
+        tg.step(&[0.0, 0.5, 0.0], 0.01, &mut out);
+        assert!((tg.applied()[1] - f64::from(0.35f32)).abs() < 1e-12, "{:?}", tg.applied());
+        tg.step(&[0.0, -0.5, 0.0], 0.01, &mut out);
+        assert_eq!(tg.applied()[1], 0.0, "down to 0 as without a cap");
+        // A cap above alpha_max changes nothing.
+        let wide = LegTg::new(C, gait("walk").unwrap(), LegTgParams { alpha_cap: 9.0, ..P0 });
+        assert_eq!(wide.limits, LegTg::new(C, gait("walk").unwrap(), P0).limits);
     }
 
     #[test]

@@ -123,7 +123,9 @@ class LegTg:
         self.beta = c["tg_swing_fraction"]
         self.offsets = GAITS[c["gait"]]
         # The env keeps its bounds as f32 (TG_* constants); widen as Rust does.
-        self.limits = [(0.0, _f32(TG_FREQUENCY_MAX)), (0.0, _f32(TG_AMPLITUDE_MAX)),
+        # tg_amplitude_cap lowers the amplitude's top (core/src/tg.rs: min(alpha_max, alpha_cap)).
+        cap = min(TG_AMPLITUDE_MAX, c.get("tg_amplitude_cap", TG_AMPLITUDE_MAX))
+        self.limits = [(0.0, _f32(TG_FREQUENCY_MAX)), (0.0, _f32(cap)),
                        (_f32(TG_HEIGHT_RANGE[0]), _f32(TG_HEIGHT_RANGE[1]))]
         nominal = [c["tg_nominal_frequency"], c["tg_nominal_amplitude"], c["tg_nominal_height"]]
         self.nominal = [min(max(v, lo), hi) for v, (lo, hi) in zip(nominal, self.limits)]

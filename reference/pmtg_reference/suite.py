@@ -124,6 +124,11 @@ def mirror_checks() -> list[Check]:
         worst = mirror.check_tg(t)
         checks.append(Check("mirror", f"{name} TG, seeded random actions, 5 s", "max abs TG output difference", worst, 0.0,
                             "<= 1e-6", worst <= 1e-6))
+    t = ours.trace(config_file=TG_FILES["walk"], config={"episode_seconds": 5.0, "tg_amplitude_cap": 0.55},
+                   random_actions=11)
+    worst = mirror.check_tg(t)
+    checks.append(Check("mirror", "walk TG, amplitude cap 0.55, seeded random actions, 5 s", "max abs TG output difference",
+                        worst, 0.0, "<= 1e-6", worst <= 1e-6))
     t = ours.trace(config={"push_count": 20, "episode_seconds": 10.0}, seed=1000003)
     worst = mirror.check_pushes(t)
     checks.append(Check("mirror", "push schedule, seed 1000003, 20 pushes", "max abs push force difference (N)", worst, 0.0,

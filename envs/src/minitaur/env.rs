@@ -139,8 +139,13 @@ impl Minitaur {
         let gait = tg::gait(c.choice("gait")).expect("schema lists known gaits");
         let nominal =
             [c.number("tg_nominal_frequency"), c.number("tg_nominal_amplitude"), c.number("tg_nominal_height")];
-        let params =
-            LegTgParams { nominal, f_max: TG_FREQUENCY_MAX, alpha_max: TG_AMPLITUDE_MAX, h_range: TG_HEIGHT_RANGE };
+        let params = LegTgParams {
+            nominal,
+            f_max: TG_FREQUENCY_MAX,
+            alpha_max: TG_AMPLITUDE_MAX,
+            h_range: TG_HEIGHT_RANGE,
+            alpha_cap: c.number("tg_amplitude_cap") as f32,
+        };
         let layer = PmtgLayer::new(LegTg::new(constants, gait, params));
 
         let imu = [

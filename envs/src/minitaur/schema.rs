@@ -150,6 +150,13 @@ impl MinitaurKind {
                     K::number("fall_height", "fallen when the chassis is below this height (m)", 0.10, 0.0, 0.3),
                     K::number("residual_limit", "bound of the PMTG residuals (rad)", 0.3, 0.0, 1.5),
                     K::number(
+                        "tg_amplitude_cap",
+                        "largest TG swing amplitude (rad) the policy's tg_amplitude_delta can reach (the range's top: no cap)",
+                        f64::from(TG_AMPLITUDE_MAX),
+                        0.0,
+                        f64::from(TG_AMPLITUDE_MAX),
+                    ),
+                    K::number(
                         "tg_nominal_frequency",
                         "TG frequency f0 (Hz) when the policy's tg_frequency_delta is 0",
                         2.690551,
