@@ -17,6 +17,11 @@ if [ "$what" = tg ] || [ "$what" = all ]; then
   $A optimize-tg $START --target-speed 0.4 --generations 25 --episodes 3 --episode-seconds 25 --out docs/results/tg-walk
   $A optimize-tg $START --target-speed 0.8 --generations 25 --episodes 3 --out docs/results/tg-fast
   $A optimize-tg $START --config gait=bound --config tg_swing_fraction=0.5 --target-speed 0.4 --generations 25 --episodes 3 --out docs/results/tg-bound
+  # Session 6: the fast walk and the bound over 25 s episodes too. Both work only here (open loop
+  # in the reference: the fast walk 12.9 m against 19.7 m, the bound falls), so the committed
+  # fast and bound TGs stay session 3's; these are kept, flagged, for their ARS runs below.
+  $A optimize-tg $START --target-speed 0.8 --generations 25 --episodes 3 --episode-seconds 25 --out docs/results/tg-fast25
+  $A optimize-tg $START --config gait=bound --config tg_swing_fraction=0.5 --target-speed 0.4 --generations 25 --episodes 3 --episode-seconds 25 --out docs/results/tg-bound25
 fi
 
 if [ "$what" = ars ] || [ "$what" = all ]; then
@@ -31,6 +36,15 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --out runs/fast-pmtg-seed1
   for s in 1 2 3; do $A train --seed $s --config controller=reactive --out runs/walk-vanilla-seed$s; done
   $A train --seed 1 --config-file docs/results/tg-bound/tg.toml --out runs/bound-pmtg-seed1
+  # Session 6: the two-layer MLP (issue 14), 3 seeds; the 25 s walk TG with moderate domain
+  # randomisation and with its amplitude capped at 0.55 rad (transfer hypotheses, issue 10);
+  # the fast walk and the bound from session 6's 25 s TGs.
+  for s in 1 2 3; do $A train --seed $s --policy mlp:64,64 --config-file docs/results/tg-walk/tg.toml --out runs/walk-pmtg-tg25-mlp-seed$s; done
+  $A train --seed 1 --config-file docs/results/tg-walk/tg.toml --out runs/walk-pmtg-tg25-rand-seed1 \
+    --randomize friction=0.8:1.2,mass_scale=0.9:1.1,motor_strength=0.85:1.15,latency=0:0.02,imu_noise=0:0.02,ground_contact_frequency=40:120
+  $A train --seed 1 --config-file docs/results/tg-walk/tg.toml --config tg_amplitude_cap=0.55 --out runs/walk-pmtg-tg25-cap055-seed1
+  $A train --seed 1 --config-file docs/results/tg-fast25/tg.toml --config v_max=0.8 --out runs/fast-pmtg-tg25-seed1
+  $A train --seed 1 --config-file docs/results/tg-bound25/tg.toml --out runs/bound-pmtg-tg25-seed1
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then

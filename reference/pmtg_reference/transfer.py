@@ -26,6 +26,21 @@ from . import mirror, ours
 
 REPO = Path(__file__).resolve().parents[2]
 POLICIES = [
+    # Session 6: the two-layer MLP (mlp:64,64), the randomised and the amplitude-capped slow walks
+    # on the 25 s walk TG, and the fast walk and bound from session 6's 25 s TGs.
+    ("slow walk, PMTG, MLP 64x64, seed 1", "docs/results/minitaur-walk-pmtg-tg25-mlp-seed1.best-policy.json", 0.08),
+    ("slow walk, PMTG, MLP 64x64, seed 2", "docs/results/minitaur-walk-pmtg-tg25-mlp-seed2.best-policy.json", 0.08),
+    ("slow walk, PMTG, MLP 64x64, seed 3", "docs/results/minitaur-walk-pmtg-tg25-mlp-seed3.best-policy.json", 0.08),
+    ("slow walk, PMTG, 25 s TG, randomised, seed 1",
+     "docs/results/minitaur-walk-pmtg-tg25-rand-seed1.best-policy.json", 0.08),
+    ("slow walk, PMTG, 25 s TG, randomised, seed 1, final",
+     "docs/results/minitaur-walk-pmtg-tg25-rand-seed1.final-policy.json", 0.08),
+    ("slow walk, PMTG, 25 s TG, amplitude cap 0.55, seed 1",
+     "docs/results/minitaur-walk-pmtg-tg25-cap055-seed1.best-policy.json", 0.08),
+    ("slow walk, PMTG, 25 s TG, amplitude cap 0.55, seed 1, final",
+     "docs/results/minitaur-walk-pmtg-tg25-cap055-seed1.final-policy.json", 0.08),
+    ("fast walk, PMTG, 25 s fast TG, seed 1", "docs/results/minitaur-fast-pmtg-tg25-seed1.best-policy.json", 0.16),
+    ("bound, PMTG, 25 s bound TG, seed 1", "docs/results/minitaur-bound-pmtg-tg25-seed1.best-policy.json", 0.08),
     # Session 5's slow walk from the walk TG searched over 25 s episodes (best-evaluation
     # and final policies), and the same TG with residuals bounded at 0.1 rad.
     ("slow walk, PMTG, 25 s TG, seed 1", "docs/results/minitaur-walk-pmtg-tg25-seed1.best-policy.json", 0.08),

@@ -151,10 +151,11 @@ impl MinitaurKind {
                     K::number("residual_limit", "bound of the PMTG residuals (rad)", 0.3, 0.0, 1.5),
                     K::number(
                         "tg_amplitude_cap",
-                        "largest TG swing amplitude (rad) the policy's tg_amplitude_delta can reach (the range's top: no cap)",
-                        f64::from(TG_AMPLITUDE_MAX),
+                        "largest TG swing amplitude (rad) the policy's tg_amplitude_delta can reach (the range's top, 0.8: no cap)",
+                        // 0.8 as written (TG_AMPLITUDE_MAX is its f32).
+                        0.8,
                         0.0,
-                        f64::from(TG_AMPLITUDE_MAX),
+                        0.8,
                     ),
                     K::number(
                         "tg_nominal_frequency",
