@@ -9,7 +9,7 @@ A=./target/release/pmtg-ars
 R=docs/results
 runs=()
 for r in walk-pmtg-seed{0,1,2,3} walk-pmtg-tg25-seed{1,2,3} walk-pmtg-tg25-res01-seed1 walk-pmtg-rand-seed{1,2,3} walk-vanilla-seed{1,2,3} fast-pmtg-seed1 bound-pmtg-seed1 \
-    walk-pmtg-tg25-mlp-seed{1,2,3} walk-pmtg-tg25-rand-seed1 walk-pmtg-tg25-cap055-seed1 fast-pmtg-tg25-seed1 bound-pmtg-tg25-seed1; do
+    walk-pmtg-tg25-mlp-seed{1,2,3} walk-pmtg-tg25-mlp-step005-seed{1,2,3} walk-pmtg-tg25-rand-seed1 walk-pmtg-tg25-cap055-seed1 fast-pmtg-tg25-seed1 bound-pmtg-tg25-seed1; do
   case " ${EXCLUDE:-} " in *" $r "*) continue ;; esac
   [ -f runs/$r/curve.csv ] && runs+=(runs/$r)
 done
@@ -31,6 +31,7 @@ series() { local out=""; for s in 1 2 3; do [[ " ${runs[*]} " == *" runs/$1-seed
 args=(--series "PMTG, env default TG=$(series walk-pmtg)")
 [ -n "$(series walk-pmtg-tg25)" ] && args+=(--series "PMTG, 25 s walk TG=$(series walk-pmtg-tg25)")
 [ -n "$(series walk-pmtg-tg25-mlp)" ] && args+=(--series "PMTG, 25 s walk TG, MLP 64x64=$(series walk-pmtg-tg25-mlp)")
+[ -n "$(series walk-pmtg-tg25-mlp-step005)" ] && args+=(--series "PMTG, 25 s walk TG, MLP 64x64, step 0.005=$(series walk-pmtg-tg25-mlp-step005)")
 [ -n "$(series walk-pmtg-rand)" ] && args+=(--series "PMTG, randomised=$(series walk-pmtg-rand)")
 [ -n "$(series walk-vanilla)" ] && args+=(--series "vanilla=$(series walk-vanilla)")
 $A plot --title "Minitaur slow walk (ARS, linear policy, 8 directions)" "${args[@]}" --out $R/minitaur-walk-curves.png

@@ -40,6 +40,7 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # randomisation and with its amplitude capped at 0.55 rad (transfer hypotheses, issue 10);
   # the fast walk and the bound from session 6's 25 s TGs.
   for s in 1 2 3; do $A train --seed $s --policy mlp:64,64 --config-file docs/results/tg-walk/tg.toml --out runs/walk-pmtg-tg25-mlp-seed$s; done
+  for s in 1 2 3; do $A train --seed $s --policy mlp:64,64 --step-size 0.005 --config-file docs/results/tg-walk/tg.toml --out runs/walk-pmtg-tg25-mlp-step005-seed$s; done
   $A train --seed 1 --config-file docs/results/tg-walk/tg.toml --out runs/walk-pmtg-tg25-rand-seed1 \
     --randomize friction=0.8:1.2,mass_scale=0.9:1.1,motor_strength=0.85:1.15,latency=0:0.02,imu_noise=0:0.02,ground_contact_frequency=40:120
   $A train --seed 1 --config-file docs/results/tg-walk/tg.toml --config tg_amplitude_cap=0.55 --out runs/walk-pmtg-tg25-cap055-seed1
