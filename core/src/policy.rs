@@ -133,6 +133,33 @@ fn invalid(field: impl Into<String>, reason: impl Into<String>) -> EnvError {
     EnvError::InvalidArgument { field: field.into(), reason: reason.into() }
 }
 
+/// `InvalidArgument` for the first NaN or infinite element of `v`, named `field[i]`.
+pub fn check_finite(field: &str, v: &[f64]) -> Result<(), EnvError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(invalid(format!("{field}[{i}]"), format!("value {} is not finite", v[i]))),
+        None => Ok(()),
+    }
+}
+
+/// Checks a normaliser for `inputs` observations: both vectors of that
+/// length and finite, every std positive (fields `{field}.obs_mean`,
+/// `{field}.obs_std[i]`).
+pub fn check_normaliser(field: &str, mean: &[f64], std: &[f64], inputs: usize) -> Result<(), EnvError> {
+    for (name, v) in [("obs_mean", mean), ("obs_std", std)] {
+        if v.len() != inputs {
+            return Err(invalid(
+                format!("{field}.{name}"),
+                format!("{} values; the observation has {inputs}", v.len()),
+            ));
+        }
+        check_finite(&format!("{field}.{name}"), v)?;
+    }
+    match std.iter().position(|&s| s <= 0.0) {
+        Some(i) => Err(invalid(format!("{field}.obs_std[{i}]"), format!("value {} must be positive", std[i]))),
+        None => Ok(()),
+    }
+}
+
 impl Architecture {
     /// Checks the widths (`field` names the architecture in the error).
     pub fn validate(&self, field: &str) -> Result<(), EnvError> {
@@ -249,23 +276,8 @@ impl Policy {
                 ),
             ));
         }
-        if let Some(i) = params.iter().position(|v| !v.is_finite()) {
-            return Err(invalid(format!("{field}.params[{i}]"), format!("value {} is not finite", params[i])));
-        }
-        for (name, v) in [("obs_mean", &mean), ("obs_std", &std)] {
-            if v.len() != inputs {
-                return Err(invalid(
-                    format!("{field}.{name}"),
-                    format!("{} values; the observation has {inputs}", v.len()),
-                ));
-            }
-            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-                return Err(invalid(format!("{field}.{name}[{i}]"), format!("value {} is not finite", v[i])));
-            }
-        }
-        if let Some(i) = std.iter().position(|&s| s <= 0.0) {
-            return Err(invalid(format!("{field}.obs_std[{i}]"), format!("value {} must be positive", std[i])));
-        }
+        check_finite(&format!("{field}.params"), &params)?;
+        check_normaliser(field, &mean, &std, inputs)?;
         let layers = architecture.layers(inputs, outputs);
         let widest = layers.iter().map(|l| l.0.max(l.1)).max().unwrap_or(0);
         Ok(Self {

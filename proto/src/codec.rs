@@ -5,7 +5,7 @@
 use std::collections::{BTreeMap, HashMap};
 
 use pmtg_core::config::KeyKind;
-use pmtg_core::policy::{Activation, Architecture, Frozen, Output};
+use pmtg_core::policy::{Activation, Architecture, Frozen, Output, check_finite, check_normaliser};
 use pmtg_core::stats::RunningStats;
 use pmtg_core::{AutoresetMode, ConfigKey, EnvError, EnvSpec, Overrides, SeedSpec, TensorSpec, Value};
 
@@ -259,13 +259,6 @@ fn bad(field: impl Into<String>, reason: impl Into<String>) -> EnvError {
     EnvError::InvalidArgument { field: field.into(), reason: reason.into() }
 }
 
-fn finite(field: &str, v: &[f64]) -> Result<(), EnvError> {
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(bad(format!("{field}[{i}]"), format!("value {} is not finite", v[i]))),
-        None => Ok(()),
-    }
-}
-
 /// Decodes a `pmtg.v1.Policy` for an env with `inputs` observations and
 /// `outputs` actions: its shape, normaliser and flat parameters. Every
 /// mismatch is INVALID_ARGUMENT naming the message's field (`policy.linear.weights`,
@@ -290,7 +283,7 @@ pub fn policy_from_proto(p: proto::Policy, inputs: usize, outputs: usize) -> Res
                     ),
                 ));
             }
-            finite("policy.linear.weights", &l.weights)?;
+            check_finite("policy.linear.weights", &l.weights)?;
             (Architecture::Linear, l.weights)
         }
         Some(Kind::Mlp(m)) => {
@@ -322,23 +315,15 @@ pub fn policy_from_proto(p: proto::Policy, inputs: usize, outputs: usize) -> Res
                         format!("{} values; the layer needs {o}", l.bias.len()),
                     ));
                 }
-                finite(&format!("policy.mlp.layers[{k}].weights"), &l.weights)?;
-                finite(&format!("policy.mlp.layers[{k}].bias"), &l.bias)?;
+                check_finite(&format!("policy.mlp.layers[{k}].weights"), &l.weights)?;
+                check_finite(&format!("policy.mlp.layers[{k}].bias"), &l.bias)?;
                 params.extend(l.weights);
                 params.extend(l.bias);
             }
             (arch, params)
         }
     };
-    for (name, v) in [("obs_mean", &p.obs_mean), ("obs_std", &p.obs_std)] {
-        if v.len() != inputs {
-            return Err(bad(format!("policy.{name}"), format!("{} values; the observation has {inputs}", v.len())));
-        }
-        finite(&format!("policy.{name}"), v)?;
-    }
-    if let Some(i) = p.obs_std.iter().position(|&s| s <= 0.0) {
-        return Err(bad(format!("policy.obs_std[{i}]"), format!("value {} must be positive", p.obs_std[i])));
-    }
+    check_normaliser("policy", &p.obs_mean, &p.obs_std, inputs)?;
     Ok((Frozen { architecture, mean: p.obs_mean, std: p.obs_std, output }, params))
 }
 

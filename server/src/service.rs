@@ -29,6 +29,16 @@ pub(crate) struct EnvServiceImpl {
     auth_required: bool,
 }
 
+/// `describe` (resolve the config, build the spec) on the blocking pool.
+async fn describe_off_runtime(
+    kind: Arc<dyn pmtg_core::EnvKind>,
+    overrides: pmtg_core::Overrides,
+) -> Result<(pmtg_core::Config, pmtg_core::EnvSpec), EnvError> {
+    tokio::task::spawn_blocking(move || describe(kind.as_ref(), &overrides))
+        .await
+        .map_err(|e| EnvError::Internal { session: "-".into(), message: e.to_string() })?
+}
+
 fn major(v: &str) -> &str {
     v.split('.').next().unwrap_or(v)
 }
@@ -60,9 +70,7 @@ impl EnvServiceImpl {
     async fn do_describe(&self, req: proto::DescribeEnvRequest) -> Result<proto::DescribeEnvResponse, ServerError> {
         let kind = self.registry.catalog().get(&req.env_id)?.clone();
         let overrides = overrides_from_proto(req.config)?;
-        let (config, spec) = tokio::task::spawn_blocking(move || describe(kind.as_ref(), &overrides))
-            .await
-            .map_err(|e| EnvError::Internal { session: "-".into(), message: e.to_string() })??;
+        let (config, spec) = describe_off_runtime(kind, overrides).await?;
         Ok(proto::DescribeEnvResponse { spec: Some(spec_to_proto(&spec)), config: config_to_proto(config.values()) })
     }
 
@@ -146,10 +154,7 @@ impl EnvServiceImpl {
         let Some(policy) = req.policy else {
             return Err(EnvError::InvalidArgument { field: "policy".into(), reason: "missing".into() }.into());
         };
-        let describe_kind = kind.clone();
-        let (config, spec) = tokio::task::spawn_blocking(move || describe(describe_kind.as_ref(), &overrides))
-            .await
-            .map_err(|e| EnvError::Internal { session: "-".into(), message: e.to_string() })??;
+        let (config, spec) = describe_off_runtime(kind.clone(), overrides).await?;
         let (inputs, outputs) = (spec.observation.dim(), spec.action.dim());
         let (frozen, params) = policy_from_proto(policy, inputs, outputs)?;
         let policy = Policy::new("policy", frozen, params, inputs, &spec.action)?;
