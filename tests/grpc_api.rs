@@ -390,6 +390,9 @@ mod panicking {
             obs[0] = a[0];
             Transition { reward: 0.0, terminated: false, truncated: false }
         }
+        fn set_episode_config(&mut self, _: &Config) -> Result<(), EnvError> {
+            Ok(())
+        }
     }
     #[derive(Debug)]
     pub struct BoomKind(pub ConfigSchema);

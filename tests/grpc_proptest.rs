@@ -66,7 +66,7 @@ enum Call {
     Describe(proto::DescribeEnvRequest),
     /// `(which session: 0 = the target, 1 = empty id, 2 = random), actions)`.
     Step(u8, String, Vec<u8>),
-    Reset(u8, String, Option<u64>, Vec<u64>, Vec<u8>),
+    Reset(u8, String, Option<u64>, Vec<u64>, Vec<u8>, Vec<proto::EpisodeConfig>),
     Close(u8, String),
 }
 
@@ -119,9 +119,21 @@ fn call() -> impl Strategy<Value = Call> {
             ".{0,40}",
             prop::option::of(any::<u64>()),
             prop::collection::vec(any::<u64>(), 0..4),
-            prop::collection::vec(any::<u8>(), 0..4)
+            prop::collection::vec(any::<u8>(), 0..4),
+            // Per-episode configs: none, or random keys (fixed, per-episode or
+            // unknown) and values for 0-3 copies.
+            prop::collection::vec(
+                prop::collection::btree_map(prop::sample::select(KEYS.to_vec()), config_value(), 0..3),
+                0..4
+            )
         )
-            .prop_map(|(w, id, s, ss, m)| Call::Reset(w, id, s, ss, m)),
+            .prop_map(|(w, id, s, ss, m, cfgs)| {
+                let cfgs = cfgs
+                    .into_iter()
+                    .map(|c| proto::EpisodeConfig { config: c.into_iter().map(|(k, v)| (k.to_owned(), v)).collect() })
+                    .collect();
+                Call::Reset(w, id, s, ss, m, cfgs)
+            }),
         (which, ".{0,40}").prop_map(|(w, id)| Call::Close(w, id)),
     ]
 }
@@ -217,9 +229,9 @@ fn any_request_gets_ok_or_a_precise_client_error_and_harms_no_other_session() {
                             let session_id = id_for(wh, target_id, id);
                             check(raw.step(proto::StepRequest { session_id, actions }).await.map(|_| ()))?;
                         }
-                        Call::Reset(wh, id, seed, seeds, reset_mask) => {
+                        Call::Reset(wh, id, seed, seeds, reset_mask, episode_configs) => {
                             let session_id = id_for(wh, target_id, id);
-                            let req = proto::ResetRequest { session_id, seed, seeds, reset_mask };
+                            let req = proto::ResetRequest { session_id, seed, seeds, reset_mask, episode_configs };
                             check(raw.reset(req).await.map(|_| ()))?;
                         }
                         Call::Close(wh, id) => {

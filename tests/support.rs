@@ -1,10 +1,11 @@
 //! Shared helpers for the integration tests: an in-process server on an
 //! ephemeral loopback port, and the contract [`Target`] over gRPC.
 
+use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::time::Duration;
 
-use pmtg_core::contract::Target;
+use pmtg_core::contract::{KeyInfo, Target};
 use pmtg_core::{AutoresetMode, EnvSpec, Overrides, ResetOutput, SeedSpec, StepOutput};
 use pmtg_proto::client::{Client, RemoteSession};
 use pmtg_server::{Limits, ServerConfig};
@@ -129,8 +130,30 @@ impl Target for GrpcTarget {
         h: &mut RemoteSession,
         seeds: &SeedSpec,
         mask: Option<&[bool]>,
+        configs: &[Overrides],
     ) -> Result<ResetOutput, tonic::Status> {
-        self.rt.block_on(h.reset(seeds, mask))
+        self.rt.block_on(h.reset_with(seeds, mask, configs))
+    }
+    fn config_keys(&mut self, env_id: &str) -> Result<Vec<KeyInfo>, tonic::Status> {
+        // The keys as ListEnvs describes them: what a client can know.
+        let envs = self.rt.block_on(self.client.raw().list_envs(pmtg_proto::proto::ListEnvsRequest {}))?.into_inner();
+        let env = envs
+            .envs
+            .into_iter()
+            .find(|e| e.id == env_id)
+            .ok_or_else(|| tonic::Status::not_found(format!("ListEnvs has no {env_id:?}")))?;
+        env.config_keys
+            .into_iter()
+            .map(|k| {
+                let default = k.default_value.map(|v| HashMap::from([(k.name.clone(), v)])).unwrap_or_default();
+                let default = pmtg_proto::codec::overrides_from_proto(default)
+                    .map_err(|e| tonic::Status::data_loss(e.to_string()))?
+                    .remove(&k.name)
+                    .ok_or_else(|| tonic::Status::data_loss(format!("{}: no default", k.name)))?;
+                let range = k.min.zip(k.max);
+                Ok(KeyInfo { name: k.name, default, range, per_episode: k.per_episode })
+            })
+            .collect()
     }
     fn step(&mut self, h: &mut RemoteSession, actions: &[f32]) -> Result<StepOutput, tonic::Status> {
         self.rt.block_on(h.step(actions))

@@ -82,16 +82,19 @@ pub struct ConfigKey {
     pub description: &'static str,
     /// Type, default and bounds.
     pub kind: KeyKind,
+    /// The key may change between episodes of a session (a reset's episode
+    /// config); all others are fixed when the session is created.
+    pub per_episode: bool,
 }
 
 impl ConfigKey {
     /// A real-valued key.
     pub const fn number(name: &'static str, description: &'static str, default: f64, min: f64, max: f64) -> Self {
-        Self { name, description, kind: KeyKind::Number { default, min, max } }
+        Self { name, description, kind: KeyKind::Number { default, min, max }, per_episode: false }
     }
     /// An integer key.
     pub const fn integer(name: &'static str, description: &'static str, default: i64, min: i64, max: i64) -> Self {
-        Self { name, description, kind: KeyKind::Integer { default, min, max } }
+        Self { name, description, kind: KeyKind::Integer { default, min, max }, per_episode: false }
     }
     /// A choice key.
     pub const fn choice(
@@ -100,11 +103,17 @@ impl ConfigKey {
         default: &'static str,
         choices: &'static [&'static str],
     ) -> Self {
-        Self { name, description, kind: KeyKind::Choice { default, choices } }
+        Self { name, description, kind: KeyKind::Choice { default, choices }, per_episode: false }
     }
     /// A boolean key.
     pub const fn flag(name: &'static str, description: &'static str, default: bool) -> Self {
-        Self { name, description, kind: KeyKind::Flag { default } }
+        Self { name, description, kind: KeyKind::Flag { default }, per_episode: false }
+    }
+
+    /// The same key, allowed to change between episodes.
+    pub const fn per_episode(mut self) -> Self {
+        self.per_episode = true;
+        self
     }
 
     /// The default value.
@@ -175,11 +184,40 @@ impl ConfigSchema {
         let mut values: BTreeMap<String, Value> =
             self.keys.iter().map(|k| (k.name.to_owned(), k.default_value())).collect();
         for (name, value) in overrides {
-            let key = self.keys.iter().find(|k| k.name == name).ok_or_else(|| EnvError::UnknownConfigKey {
-                env: self.env.to_owned(),
-                key: name.clone(),
-                known: self.keys.iter().map(|k| k.name.to_owned()).collect(),
-            })?;
+            let key = self.key(name)?;
+            values.insert(name.clone(), key.validate(value)?);
+        }
+        Ok(Config { values })
+    }
+
+    /// The key `name`, or the error listing the known keys.
+    fn key(&self, name: &str) -> Result<&ConfigKey, EnvError> {
+        self.keys.iter().find(|k| k.name == name).ok_or_else(|| EnvError::UnknownConfigKey {
+            env: self.env.to_owned(),
+            key: name.to_owned(),
+            known: self.keys.iter().map(|k| k.name.to_owned()).collect(),
+        })
+    }
+
+    /// The keys that may change between episodes.
+    pub fn per_episode_keys(&self) -> impl Iterator<Item = &ConfigKey> {
+        self.keys.iter().filter(|k| k.per_episode)
+    }
+
+    /// One episode's config: `base` (a session's resolved config) with
+    /// `overrides` of per-episode keys, each checked like a creation-time
+    /// key. A key that exists but is fixed per session is refused by name.
+    pub fn resolve_episode(&self, base: &Config, overrides: &Overrides) -> Result<Config, EnvError> {
+        let mut values = base.values.clone();
+        for (name, value) in overrides {
+            let key = self.key(name)?;
+            if !key.per_episode {
+                return Err(EnvError::NotPerEpisode {
+                    env: self.env.to_owned(),
+                    key: name.clone(),
+                    per_episode: self.per_episode_keys().map(|k| k.name.to_owned()).collect(),
+                });
+            }
             values.insert(name.clone(), key.validate(value)?);
         }
         Ok(Config { values })

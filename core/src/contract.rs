@@ -8,7 +8,7 @@
 
 use std::fmt::Debug;
 
-use crate::config::Overrides;
+use crate::config::{ConfigKey, KeyKind, Overrides, Value};
 use crate::env::Catalog;
 use crate::error::EnvError;
 use crate::rng::Rng;
@@ -29,15 +29,57 @@ pub trait Target {
         seeds: &[u64],
         mode: AutoresetMode,
     ) -> Result<(Self::Handle, EnvSpec), Self::Error>;
-    /// Resets.
+    /// Resets, with per-copy episode configs (empty: keep every copy's).
     fn reset(
         &mut self,
         h: &mut Self::Handle,
         seeds: &SeedSpec,
         mask: Option<&[bool]>,
+        configs: &[Overrides],
     ) -> Result<ResetOutput, Self::Error>;
     /// Steps.
     fn step(&mut self, h: &mut Self::Handle, actions: &[f32]) -> Result<StepOutput, Self::Error>;
+    /// The config keys of `env_id` as the target describes them.
+    fn config_keys(&mut self, env_id: &str) -> Result<Vec<KeyInfo>, Self::Error>;
+}
+
+/// One config key as a target describes it (what the contract needs to
+/// probe per-episode configs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeyInfo {
+    /// The key.
+    pub name: String,
+    /// Its default.
+    pub default: Value,
+    /// Its bounds (number and integer keys).
+    pub range: Option<(f64, f64)>,
+    /// It may change between episodes.
+    pub per_episode: bool,
+}
+
+impl KeyInfo {
+    /// A schema key's description.
+    pub fn of(k: &ConfigKey) -> Self {
+        let range = match k.kind {
+            KeyKind::Number { min, max, .. } => Some((min, max)),
+            KeyKind::Integer { min, max, .. } => Some((min as f64, max as f64)),
+            _ => None,
+        };
+        Self { name: k.name.to_owned(), default: k.default_value(), range, per_episode: k.per_episode }
+    }
+
+    /// A value other than the default and within bounds (half-way to the
+    /// lower bound for numbers), or `None` for keys the contract does not
+    /// probe (choices).
+    fn probe(&self) -> Option<Value> {
+        match (&self.default, self.range) {
+            (Value::Number(d), Some((lo, _))) if lo < *d => Some(Value::Number(0.5 * (d + lo))),
+            (Value::Number(d), Some((_, hi))) if hi > *d => Some(Value::Number(0.5 * (d + hi))),
+            (Value::Integer(d), Some((lo, _))) if (lo as i64) < *d => Some(Value::Integer((d + lo as i64) / 2)),
+            (Value::Flag(b), _) => Some(Value::Flag(!b)),
+            _ => None,
+        }
+    }
 }
 
 /// In-process sessions from a catalog.
@@ -61,11 +103,20 @@ impl Target for LocalTarget {
         let spec = s.spec().clone();
         Ok((s, spec))
     }
-    fn reset(&mut self, h: &mut Session, seeds: &SeedSpec, mask: Option<&[bool]>) -> Result<ResetOutput, EnvError> {
-        h.reset(seeds, mask)
+    fn reset(
+        &mut self,
+        h: &mut Session,
+        seeds: &SeedSpec,
+        mask: Option<&[bool]>,
+        configs: &[Overrides],
+    ) -> Result<ResetOutput, EnvError> {
+        h.reset_with_configs(seeds, mask, configs)
     }
     fn step(&mut self, h: &mut Session, actions: &[f32]) -> Result<StepOutput, EnvError> {
         h.step(actions)
+    }
+    fn config_keys(&mut self, env_id: &str) -> Result<Vec<KeyInfo>, EnvError> {
+        Ok(self.catalog.get(env_id)?.schema().keys.iter().map(KeyInfo::of).collect())
     }
 }
 
@@ -161,7 +212,7 @@ fn reference_episode<T: Target>(
 ) -> Result<(EnvSpec, Episode), String> {
     let (mut h, spec) = ok(t.create(env_id, o, &[seed], AutoresetMode::Disabled), "create")?;
     ensure!(t.step(&mut h, &random_action(&spec, &mut Rng::new(0))).is_err(), "step before reset was accepted");
-    let first = ok(t.reset(&mut h, &SeedSpec::Base(seed), None), "reset")?;
+    let first = ok(t.reset(&mut h, &SeedSpec::Base(seed), None, &[]), "reset")?;
     ensure!(
         first.observations.len() == spec.observation.dim() && first.infos.len() == spec.info_keys.len(),
         "reset returned the wrong shapes"
@@ -202,7 +253,7 @@ fn reference_episode<T: Target>(
     }
     let a = ep.actions[0].clone();
     ensure!(t.step(&mut h, &a).is_err(), "DISABLED: stepping an ended episode was accepted");
-    let r = ok(t.reset(&mut h, &SeedSpec::Continue, Some(&[true])), "masked reset")?;
+    let r = ok(t.reset(&mut h, &SeedSpec::Continue, Some(&[true]), &[]), "masked reset")?;
     ep.next_reset_obs = r.observations;
     Ok((spec, ep))
 }
@@ -244,7 +295,7 @@ pub fn check<T: Target>(
 
     // Bad actions fail and leave the state unchanged.
     let (mut h, _) = ok(t.create(env_id, overrides, &[seed], AutoresetMode::Disabled), "create")?;
-    ok(t.reset(&mut h, &SeedSpec::Base(seed), None), "reset")?;
+    ok(t.reset(&mut h, &SeedSpec::Base(seed), None, &[]), "reset")?;
     let ad = spec.action.dim();
     let mut bad = vec![ep.actions[0].clone(); 4];
     bad[0][0] = f32::NAN;
@@ -263,7 +314,7 @@ pub fn check<T: Target>(
     for mode in [AutoresetMode::NextStep, AutoresetMode::SameStep] {
         let seeds = [seed, seed.wrapping_add(1)];
         let (mut h, _) = ok(t.create(env_id, overrides, &seeds, mode), "create batch")?;
-        let r = ok(t.reset(&mut h, &SeedSpec::Base(seed), None), "reset batch")?;
+        let r = ok(t.reset(&mut h, &SeedSpec::Base(seed), None, &[]), "reset batch")?;
         let od = spec.observation.dim();
         ensure!(bits(&r.observations[..od]) == bits(&ep.first_obs), "{mode:?}: batch copy 0 differs from seed");
         ensure!(bits(&r.observations[od..]) == bits(&ep_b.first_obs), "{mode:?}: batch copy 1 is not seed + 1");
@@ -306,7 +357,100 @@ pub fn check<T: Target>(
             );
         }
     }
+    check_episode_configs(t, env_id, overrides, opts, &ep)?;
     Ok(report)
+}
+
+/// Per-episode configs: a per-episode key set at reset runs bit for bit as a
+/// session created with it; the setting stays for the resets after it and an
+/// empty entry restores the session's config; a fixed key, an unknown key, a
+/// value out of bounds or a wrong number of entries is refused, naming the
+/// key or field, without changing the running episode.
+fn check_episode_configs<T: Target>(
+    t: &mut T,
+    env_id: &str,
+    overrides: &Overrides,
+    opts: &ContractOptions,
+    ep: &Episode,
+) -> Result<(), String> {
+    let keys = ok(t.config_keys(env_id), "config keys")?;
+    let seed = SeedSpec::Base(opts.seed);
+    let actions = &ep.actions[..ep.actions.len().min(20)];
+    // The first observation and info, then every step's, of one run.
+    let run = |t: &mut T, h: &mut T::Handle, first: ResetOutput| -> Result<Vec<Vec<u32>>, String> {
+        let mut out = vec![bits(&first.observations), bits(&first.infos)];
+        for a in actions {
+            let s = ok(t.step(h, a), "step")?;
+            out.extend([bits(&s.observations), bits(&s.rewards), bits(&s.infos)]);
+            if s.terminated[0] != 0 || s.truncated[0] != 0 {
+                break;
+            }
+        }
+        Ok(out)
+    };
+    let (mut h, _) = ok(t.create(env_id, overrides, &[opts.seed], AutoresetMode::Disabled), "create")?;
+    let first = ok(t.reset(&mut h, &seed, None, &[]), "reset")?;
+    let base = run(t, &mut h, first)?;
+    let mut changed = 0;
+    for key in keys.iter().filter(|k| k.per_episode && !overrides.contains_key(&k.name)) {
+        let Some(value) = key.probe() else { continue };
+        let one = Overrides::from([(key.name.clone(), value.clone())]);
+        let mut created = overrides.clone();
+        created.insert(key.name.clone(), value.clone());
+        let per_episode = t.reset(&mut h, &seed, None, std::slice::from_ref(&one));
+        let want = match t.create(env_id, &created, &[opts.seed], AutoresetMode::Disabled) {
+            Ok((mut c, _)) => {
+                let first = ok(t.reset(&mut c, &seed, None, &[]), "reset")?;
+                run(t, &mut c, first)?
+            }
+            Err(e) => {
+                ensure!(per_episode.is_err(), "{} = {value:?}: refused at creation ({e:?}), taken at reset", key.name);
+                continue;
+            }
+        };
+        let got = run(t, &mut h, ok(per_episode, &format!("reset with {} = {value:?}", key.name))?)?;
+        ensure!(got == want, "{} = {value:?} at reset differs from a session created with it", key.name);
+        let again = ok(t.reset(&mut h, &seed, None, &[]), "reset keeping the episode config")?;
+        ensure!(run(t, &mut h, again)? == want, "{}: a reset without configs dropped the episode config", key.name);
+        let restored = ok(t.reset(&mut h, &seed, None, &[Overrides::new()]), "reset with an empty config")?;
+        ensure!(
+            run(t, &mut h, restored)? == base,
+            "{}: an empty episode config did not restore the session's",
+            key.name
+        );
+        changed += usize::from(want != base);
+    }
+    let probed = keys.iter().filter(|k| k.per_episode && k.probe().is_some()).count();
+    ensure!(probed == 0 || changed > 0, "no per-episode key changed the first {} steps", actions.len());
+
+    // Refusals, in the middle of an episode: it goes on as if they never came.
+    let first = ok(t.reset(&mut h, &seed, None, &[]), "reset")?;
+    ensure!(bits(&first.observations) == base[0], "reset after the probes is not the session's");
+    ok(t.step(&mut h, &actions[0]), "step")?;
+    let mut bad: Vec<(String, Vec<Overrides>)> = Vec::new();
+    if let Some(fixed) = keys.iter().find(|k| !k.per_episode) {
+        let v = fixed.probe().unwrap_or_else(|| fixed.default.clone());
+        bad.push((fixed.name.clone(), vec![Overrides::from([(fixed.name.clone(), v)])]));
+    }
+    if let Some(k) = keys.iter().find(|k| k.per_episode && matches!(k.default, Value::Number(_)) && k.range.is_some()) {
+        let above = k.range.expect("checked").1 + 1.0;
+        bad.push((k.name.clone(), vec![Overrides::from([(k.name.clone(), Value::Number(above))])]));
+    }
+    bad.push(("no_such_key".into(), vec![Overrides::from([("no_such_key".to_owned(), Value::Flag(true))])]));
+    bad.push(("episode_configs".into(), vec![Overrides::new(), Overrides::new()]));
+    for (name, configs) in &bad {
+        match t.reset(&mut h, &seed, None, configs) {
+            Ok(_) => return Err(format!("episode config {configs:?} was accepted")),
+            Err(e) => {
+                ensure!(format!("{e:?}").contains(name.as_str()), "refusal of {configs:?} does not name {name}: {e:?}")
+            }
+        }
+    }
+    if let Some(a) = actions.get(1) {
+        let s = ok(t.step(&mut h, a), "step after refused resets")?;
+        ensure!(bits(&s.observations) == base[5], "a refused reset changed the running episode");
+    }
+    Ok(())
 }
 
 /// Every `(env_id, overrides)` the contract should cover: each env of the
@@ -352,6 +496,9 @@ mod tests {
                 self.1 += 1;
                 obs[0] = 2.0; // outside the declared bounds
                 Transition { reward: 0.0, terminated: false, truncated: self.1 >= 5 }
+            }
+            fn set_episode_config(&mut self, _: &Config) -> Result<(), EnvError> {
+                Ok(())
             }
         }
         #[derive(Debug)]

@@ -28,6 +28,13 @@ pub trait Env: Send + std::fmt::Debug {
     fn reset(&mut self, rng: &mut Rng, obs: &mut [f32], info: &mut [f32]);
     /// Advances one control step.
     fn step(&mut self, action: &[f32], rng: &mut Rng, obs: &mut [f32], info: &mut [f32]) -> Transition;
+    /// Takes the config of the episodes from the next reset on: the
+    /// session's config with its kind's per-episode keys
+    /// ([`crate::config::ConfigKey::per_episode`]) possibly changed, each
+    /// already within its bounds. Refuses (and changes nothing) what a
+    /// cross-key check rejects. The spec never changes: a per-episode key
+    /// that would change it must be refused here.
+    fn set_episode_config(&mut self, config: &Config) -> Result<(), EnvError>;
 }
 
 /// An environment family: its id, config schema and a constructor.

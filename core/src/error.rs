@@ -28,6 +28,16 @@ pub enum EnvError {
     #[error("config.{key}: {value:?} is not one of {choices:?}")]
     ConfigChoice { key: String, value: String, choices: Vec<String> },
 
+    /// A reset's episode config names a key that is fixed per session.
+    #[error(
+        "config.{key}: fixed when the session is created and cannot change between episodes; create a new session to change it (per-episode keys of env {env:?}: {per_episode:?})"
+    )]
+    NotPerEpisode { env: String, key: String, per_episode: Vec<String> },
+
+    /// A reset's episode config for env copy `index` is invalid.
+    #[error("episode_configs[{index}].{source}")]
+    EpisodeConfig { index: usize, source: Box<EnvError> },
+
     /// A config that is invalid as a whole (a constraint across keys).
     #[error("config.{key}: {reason}")]
     ConfigInvalid { key: String, reason: String },

@@ -215,6 +215,9 @@ mod tests {
             info[0] = self.1 as f32;
             Transition { reward: action[0], terminated: self.1 >= self.2, truncated: false }
         }
+        fn set_episode_config(&mut self, _: &Config) -> Result<(), EnvError> {
+            Ok(())
+        }
     }
     #[derive(Debug)]
     struct CounterKind(ConfigSchema);

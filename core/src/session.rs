@@ -5,7 +5,7 @@
 //! Every call validates all of its input before it touches any state, so a
 //! failed call leaves the session exactly as it was.
 
-use crate::config::{Config, Overrides};
+use crate::config::{Config, ConfigSchema, Overrides};
 use crate::env::{Env, EnvKind};
 use crate::error::EnvError;
 use crate::rng::Rng;
@@ -101,6 +101,9 @@ struct Slot {
     rng: Rng,
     /// The episode ended and the copy awaits its (auto)reset.
     ended: bool,
+    /// The copy's episode overrides and the config they resolve to (`None`:
+    /// the session's config).
+    episode: Option<(Overrides, Config)>,
 }
 
 /// A batch of env copies.
@@ -110,6 +113,7 @@ pub struct Session {
     env_id: String,
     spec: EnvSpec,
     config: Config,
+    schema: ConfigSchema,
     mode: AutoresetMode,
     seeds: Vec<u64>,
     step_cost: std::time::Duration,
@@ -135,7 +139,7 @@ impl Session {
         let config = kind.schema().resolve(overrides)?;
         let slots = seeds
             .iter()
-            .map(|&s| Ok(Slot { env: kind.make(&config)?, rng: Rng::new(s), ended: false }))
+            .map(|&s| Ok(Slot { env: kind.make(&config)?, rng: Rng::new(s), ended: false, episode: None }))
             .collect::<Result<Vec<_>, EnvError>>()?;
         let spec = slots[0].env.spec().clone();
         let n = slots.len();
@@ -146,6 +150,7 @@ impl Session {
             info: vec![0.0; n * spec.info_keys.len()],
             spec,
             config,
+            schema: kind.schema().clone(),
             mode,
             step_cost: kind.step_cost_hint() * n as u32,
             seeds,
@@ -187,10 +192,46 @@ impl Session {
         self.step_cost
     }
 
+    /// The episode overrides copy `env` runs under (empty: the session's config).
+    pub fn episode_overrides(&self, env: usize) -> Overrides {
+        self.slots[env].episode.as_ref().map(|(o, _)| o.clone()).unwrap_or_default()
+    }
+
     /// Resets the copies selected by `mask` (all when `None`), reseeding them
     /// as `seeds` says, and returns every copy's current observation and info.
     pub fn reset(&mut self, seeds: &SeedSpec, mask: Option<&[bool]>) -> Result<ResetOutput, EnvError> {
+        self.reset_with_configs(seeds, mask, &[])
+    }
+
+    /// [`Session::reset`] with per-copy episode configs: empty keeps every
+    /// copy's; otherwise one entry per copy, and entry `i` (overrides of
+    /// per-episode keys only, checked like creation-time keys) replaces copy
+    /// `i`'s episode overrides if the copy is reset, for this episode and the
+    /// ones after it (autoresets included): keys an entry does not name go
+    /// back to the session's values. Entries of copies not reset are checked
+    /// and not applied.
+    pub fn reset_with_configs(
+        &mut self,
+        seeds: &SeedSpec,
+        mask: Option<&[bool]>,
+        configs: &[Overrides],
+    ) -> Result<ResetOutput, EnvError> {
         let n = self.num_envs();
+        if !configs.is_empty() && configs.len() != n {
+            return Err(EnvError::InvalidArgument {
+                field: "episode_configs".into(),
+                reason: format!("has {} entries, expected none or one per env (num_envs = {n})", configs.len()),
+            });
+        }
+        let resolved = configs
+            .iter()
+            .enumerate()
+            .map(|(index, o)| {
+                self.schema
+                    .resolve_episode(&self.config, o)
+                    .map_err(|e| EnvError::EpisodeConfig { index, source: Box::new(e) })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let seeds = seeds.per_env("seeds", n)?;
         if let Some(m) = mask {
             if m.len() != n {
@@ -206,9 +247,25 @@ impl Session {
                 });
             }
         }
+        let selected = |i: usize| mask.is_none_or(|m| m[i]);
+        // Hand the new configs to the copies; a copy that refuses one (a
+        // cross-key check) puts the copies before it back as they were.
+        for i in (0..resolved.len()).filter(|&i| selected(i)) {
+            if let Err(e) = self.slots[i].env.set_episode_config(&resolved[i]) {
+                for j in (0..i).filter(|&j| selected(j)) {
+                    let slot = &mut self.slots[j];
+                    let previous = slot.episode.as_ref().map_or(&self.config, |(_, c)| c);
+                    slot.env.set_episode_config(previous).expect("a config the copy took before");
+                }
+                return Err(EnvError::EpisodeConfig { index: i, source: Box::new(e) });
+            }
+        }
+        for (i, config) in resolved.into_iter().enumerate().filter(|(i, _)| selected(*i)) {
+            self.slots[i].episode = (!configs[i].is_empty()).then(|| (configs[i].clone(), config));
+        }
         let (od, id) = (self.spec.observation.dim(), self.spec.info_keys.len());
         for (i, slot) in self.slots.iter_mut().enumerate() {
-            if mask.is_some_and(|m| !m[i]) {
+            if !selected(i) {
                 continue;
             }
             if let Some(s) = &seeds {

@@ -78,14 +78,16 @@ impl FigureEightKind {
                         4,
                         100_000,
                     ),
-                    ConfigKey::number("max_step", "largest distance the point moves in one step (m)", 0.2, 0.001, 3.0),
+                    ConfigKey::number("max_step", "largest distance the point moves in one step (m)", 0.2, 0.001, 3.0)
+                        .per_episode(),
                     ConfigKey::number(
                         "init_noise",
                         "half-width of the uniform noise on the start position around the target's start (m)",
                         0.05,
                         0.0,
                         0.5,
-                    ),
+                    )
+                    .per_episode(),
                 ],
             },
         }
@@ -229,6 +231,13 @@ impl Env for FigureEight {
         self.k += 1;
         self.observe(obs, info);
         Transition { reward: -info[2], terminated: false, truncated: self.k >= self.episode_steps }
+    }
+
+    fn set_episode_config(&mut self, config: &Config) -> Result<(), EnvError> {
+        // The per-episode keys (the schema's) change no spec field.
+        self.max_step = config.number("max_step");
+        self.init_noise = config.number("init_noise");
+        Ok(())
     }
 }
 

@@ -139,7 +139,7 @@ pub fn one_input(data: &[u8]) {
                 Ok(r) => r,
                 Err(e) => return refused(e),
             };
-            match s.reset(&r.seeds, r.mask.as_deref()) {
+            match s.reset_with_configs(&r.seeds, r.mask.as_deref(), &r.episode_configs) {
                 Ok(out) => finite(&out.observations),
                 Err(e) => refused(e),
             }
@@ -168,8 +168,24 @@ mod tests {
         }
         let step = proto::StepRequest { session_id: "x".into(), actions: pmtg_proto::encode_f32(&[0.5; 8]) };
         valid.push([vec![2u8], step.encode_to_vec()].concat());
-        let reset =
-            proto::ResetRequest { session_id: "x".into(), seed: Some(3), seeds: vec![], reset_mask: vec![1, 0] };
+        let reset = proto::ResetRequest {
+            session_id: "x".into(),
+            seed: Some(3),
+            seeds: vec![],
+            reset_mask: vec![1, 0],
+            ..Default::default()
+        };
+        valid.push([vec![3u8], reset.encode_to_vec()].concat());
+        // With per-episode configs: a per-episode key, a fixed one, an out-of-range value.
+        let value = |v: f64| proto::ConfigValue { kind: Some(proto::config_value::Kind::Number(v)) };
+        let reset = proto::ResetRequest {
+            session_id: "x".into(),
+            episode_configs: vec![
+                proto::EpisodeConfig { config: [("init_noise".to_owned(), value(0.1))].into() },
+                proto::EpisodeConfig { config: [("max_step".to_owned(), value(9.0))].into() },
+            ],
+            ..Default::default()
+        };
         valid.push([vec![3u8], reset.encode_to_vec()].concat());
         let policy = proto::Policy {
             kind: Some(proto::policy::Kind::Linear(proto::LinearPolicy { weights: vec![0.25; 16] })),

@@ -143,7 +143,8 @@ pub fn raw_client(channel: Channel, opts: &ClientOptions) -> Result<RawClient, S
 }
 
 use crate::codec::{
-    autoreset_to_proto, config_to_proto, decode_f32, encode_f32, overrides_from_proto, seed_fields, spec_from_proto,
+    autoreset_to_proto, config_to_proto, decode_f32, encode_f32, episode_configs_to_proto, overrides_from_proto,
+    seed_fields, spec_from_proto,
 };
 use crate::proto::{self, env_service_client::EnvServiceClient};
 
@@ -168,6 +169,23 @@ pub fn create_request(
         seeds,
         autoreset_mode: autoreset_to_proto(mode) as i32,
         client_protocol_version: PROTOCOL_VERSION.to_owned(),
+    }
+}
+
+/// Builds the reset request shared by the unary and streaming paths.
+pub fn reset_request(
+    session_id: &str,
+    seeds: &SeedSpec,
+    mask: Option<&[bool]>,
+    configs: &[Overrides],
+) -> proto::ResetRequest {
+    let (seed, seeds) = seed_fields(seeds);
+    proto::ResetRequest {
+        session_id: session_id.to_owned(),
+        seed,
+        seeds,
+        reset_mask: mask.map(|m| m.iter().map(|&b| u8::from(b)).collect()).unwrap_or_default(),
+        episode_configs: episode_configs_to_proto(configs),
     }
 }
 
@@ -309,13 +327,18 @@ impl RemoteSession {
 
     /// Resets (all copies, or those in `mask`).
     pub async fn reset(&mut self, seeds: &SeedSpec, mask: Option<&[bool]>) -> Result<ResetOutput, Status> {
-        let (seed, seeds) = seed_fields(seeds);
-        let reset_mask = mask.map(|m| m.iter().map(|&b| u8::from(b)).collect()).unwrap_or_default();
-        let r = self
-            .inner
-            .reset(proto::ResetRequest { session_id: self.id.clone(), seed, seeds, reset_mask })
-            .await?
-            .into_inner();
+        self.reset_with(seeds, mask, &[]).await
+    }
+
+    /// Resets with per-copy episode configs (empty: every copy keeps its
+    /// own; else one per copy, see `ResetRequest.episode_configs`).
+    pub async fn reset_with(
+        &mut self,
+        seeds: &SeedSpec,
+        mask: Option<&[bool]>,
+        configs: &[Overrides],
+    ) -> Result<ResetOutput, Status> {
+        let r = self.inner.reset(reset_request(&self.id, seeds, mask, configs)).await?.into_inner();
         reset_output(r)
     }
 
@@ -397,10 +420,18 @@ impl StreamedSession {
 
     /// Resets (all copies, or those in `mask`).
     pub async fn reset(&mut self, seeds: &SeedSpec, mask: Option<&[bool]>) -> Result<ResetOutput, Status> {
+        self.reset_with(seeds, mask, &[]).await
+    }
+
+    /// Resets with per-copy episode configs, as [`RemoteSession::reset_with`].
+    pub async fn reset_with(
+        &mut self,
+        seeds: &SeedSpec,
+        mask: Option<&[bool]>,
+        configs: &[Overrides],
+    ) -> Result<ResetOutput, Status> {
         use proto::{session_request::Request as Rq, session_response::Response as Rs};
-        let (seed, seeds) = seed_fields(seeds);
-        let reset_mask = mask.map(|m| m.iter().map(|&b| u8::from(b)).collect()).unwrap_or_default();
-        let req = proto::ResetRequest { session_id: self.id.clone(), seed, seeds, reset_mask };
+        let req = reset_request(&self.id, seeds, mask, configs);
         let Rs::Reset(r) = self.stream.call(Rq::Reset(req)).await? else {
             return Err(Status::data_loss("reset: unexpected response"));
         };

@@ -100,6 +100,7 @@ pub fn key_to_proto(k: &ConfigKey) -> proto::ConfigKeySpec {
         min,
         max,
         choices,
+        per_episode: k.per_episode,
     }
 }
 
@@ -202,12 +203,27 @@ pub struct ResetRequest {
     pub seeds: SeedSpec,
     /// Which envs to reset (`None`: all).
     pub mask: Option<Vec<bool>>,
+    /// Per-copy episode configs (empty: keep every copy's).
+    pub episode_configs: Vec<Overrides>,
 }
 
 /// Decodes a reset request.
 pub fn decode_reset(req: proto::ResetRequest) -> Result<ResetRequest, EnvError> {
     let mask = (!req.reset_mask.is_empty()).then(|| req.reset_mask.iter().map(|&b| b != 0).collect());
-    Ok(ResetRequest { session_id: req.session_id, seeds: seed_spec(req.seed, req.seeds)?, mask })
+    let episode_configs = req
+        .episode_configs
+        .into_iter()
+        .enumerate()
+        .map(|(index, c)| {
+            overrides_from_proto(c.config).map_err(|e| EnvError::EpisodeConfig { index, source: Box::new(e) })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(ResetRequest { session_id: req.session_id, seeds: seed_spec(req.seed, req.seeds)?, mask, episode_configs })
+}
+
+/// The `episode_configs` field of a reset request.
+pub fn episode_configs_to_proto(configs: &[Overrides]) -> Vec<proto::EpisodeConfig> {
+    configs.iter().map(|o| proto::EpisodeConfig { config: config_to_proto(o) }).collect()
 }
 
 /// A step request's actions for `session`: INVALID_ARGUMENT naming the field

@@ -15,12 +15,14 @@ pub fn code_of(e: &EnvError) -> Code {
         | EnvError::ConfigRange { .. }
         | EnvError::ConfigChoice { .. }
         | EnvError::ConfigInvalid { .. }
+        | EnvError::NotPerEpisode { .. }
         | EnvError::InvalidArgument { .. }
         | EnvError::ActionShape { .. }
         | EnvError::NonFiniteAction { .. }
         | EnvError::ActionOutOfBounds { .. } => Code::InvalidArgument,
         EnvError::NotReset { .. } | EnvError::EpisodeEnded { .. } => Code::FailedPrecondition,
         EnvError::Internal { .. } => Code::Internal,
+        EnvError::EpisodeConfig { source, .. } => code_of(source),
     }
 }
 

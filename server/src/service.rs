@@ -101,8 +101,11 @@ impl EnvServiceImpl {
     async fn do_reset(&self, req: proto::ResetRequest) -> Result<proto::ResetResponse, ServerError> {
         let r = decode_reset(req)?;
         let kind = if r.mask.is_none() { CallKind::FullReset } else { CallKind::Other };
-        let (seeds, mask) = (r.seeds, r.mask);
-        let out = self.registry.with_session(&r.session_id, kind, move |s| s.reset(&seeds, mask.as_deref())).await?;
+        let (seeds, mask, configs) = (r.seeds, r.mask, r.episode_configs);
+        let out = self
+            .registry
+            .with_session(&r.session_id, kind, move |s| s.reset_with_configs(&seeds, mask.as_deref(), &configs))
+            .await?;
         Ok(proto::ResetResponse { observations: encode_f32(&out.observations), infos: encode_f32(&out.infos) })
     }
 

@@ -15,7 +15,7 @@ from . import errors
 from ._proto.pmtg.v1 import env_pb2 as pb
 from ._proto.pmtg.v1 import env_pb2_grpc as pb_grpc
 
-PROTOCOL_VERSION = "1.1"
+PROTOCOL_VERSION = "1.2"
 DEFAULT_TARGET = "127.0.0.1:50051"
 
 _AUTORESET = {
@@ -131,6 +131,9 @@ class ConfigKey:
     min: float | None
     max: float | None
     choices: tuple[str, ...]
+    #: The key may change between episodes (`Session.reset(configs=...)`,
+    #: `env.reset(options={"config": ...})`); others are fixed per session.
+    per_episode: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -168,6 +171,8 @@ class Session:
         self.config: dict[str, Any] = {k: _from_config_value(v) for k, v in sorted(resp.config.items())}
         self.autoreset_mode = {v: k for k, v in _AUTORESET.items()}[resp.autoreset_mode]
         self.closed = False
+        #: The per-episode overrides each copy runs under (empty: the session's config).
+        self.episode_configs: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
 
     def _check_open(self, call: str) -> None:
         if self.closed:
@@ -175,8 +180,17 @@ class Session:
                                             "(close() was called); create a new one")
 
     def reset(self, seed: int | None = None, seeds: Sequence[int] | None = None,
-              mask: Sequence[bool] | np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Resets (all copies, or those in `mask`); returns observations [n, obs_dim] and infos [n, info_dim]."""
+              mask: Sequence[bool] | np.ndarray | None = None,
+              configs: Sequence[Mapping[str, Any] | None] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Resets (all copies, or those in `mask`); returns observations [n, obs_dim] and infos [n, info_dim].
+
+        `configs`, one entry per copy, sets per-episode keys (see
+        `ConfigKey.per_episode`) for this episode and the ones after it,
+        autoresets included: a dict replaces the copy's episode overrides
+        (keys it does not name return to the session's values; `{}` restores
+        the session's config), `None` keeps them. A key fixed per session, or
+        a value out of bounds, is an InvalidArgumentError naming it.
+        """
         self._check_open("reset")
         req = pb.ResetRequest(session_id=self.id)
         if seed is not None:
@@ -190,7 +204,26 @@ class Session:
             if m.shape != (self.num_envs,):
                 raise errors.InvalidArgumentError(f"mask: shape {m.shape}, expected ({self.num_envs},)")
             req.reset_mask = m.astype(np.uint8).tobytes()
+        wanted = None
+        if configs is not None:
+            if isinstance(configs, Mapping) or len(configs) != self.num_envs:
+                raise errors.InvalidArgumentError(
+                    f"configs: expected a sequence of {self.num_envs} dicts (one per env copy; None keeps a copy's), "
+                    f"got {configs!r}")
+            wanted = []
+            for i, c in enumerate(configs):
+                if c is not None and not isinstance(c, Mapping):
+                    raise errors.InvalidArgumentError(f"configs[{i}]: {c!r} is not a dict of config values")
+                c = dict(self.episode_configs[i] if c is None else c)
+                entry = req.episode_configs.add()
+                for k, v in c.items():
+                    entry.config[k].CopyFrom(_config_value(k, v))
+                wanted.append(c)
         r = self._conn.call("Reset", req)
+        if wanted is not None:
+            reset = np.ones(self.num_envs, bool) if mask is None else np.asarray(mask, dtype=bool)
+            for i in np.flatnonzero(reset):
+                self.episode_configs[i] = wanted[i]
         n = self.num_envs
         return (_f32(r.observations, n, self.spec.observation.dim), _f32(r.infos, n, len(self.spec.info_keys)))
 
@@ -390,7 +423,8 @@ class Connection:
             keys = tuple(
                 ConfigKey(k.name, k.description, pb.ConfigType.Name(k.type).removeprefix("CONFIG_TYPE_").lower(),
                           _from_config_value(k.default_value), k.min if k.HasField("min") else None,
-                          k.max if k.HasField("max") else None, tuple(k.choices)) for k in e.config_keys)
+                          k.max if k.HasField("max") else None, tuple(k.choices), bool(k.per_episode))
+                for k in e.config_keys)
             out.append(EnvInfo(e.id, e.description, keys, EnvSpec.from_proto(e.default_spec)))
         return out
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -64,6 +65,28 @@ class ActionMap:
 def info_dict(keys: tuple[str, ...], row: np.ndarray) -> dict[str, float]:
     """One env copy's info row as a dict of named floats."""
     return {k: float(v) for k, v in zip(keys, row)}
+
+
+def episode_configs(options: Mapping[str, Any] | None, num_envs: int, call: str) -> list[Any] | None:
+    """The per-copy episode configs a reset's `options` ask for: `{"config":
+    {...}}` (every copy) or, for a vector env, `{"config": [{...}, ...]}` (one
+    dict or None per copy); `None` when the options set none."""
+    if not options:
+        return None
+    if not isinstance(options, Mapping):
+        raise errors.InvalidArgumentError(f"{call}: options must be a dict, got {options!r}")
+    unknown = sorted(set(options) - {"config"})
+    if unknown:
+        raise errors.InvalidArgumentError(f"{call}: unknown option(s) {unknown}; known: ['config'] "
+                                          "(per-episode config keys, e.g. options={'config': {'friction': 0.8}})")
+    c = options["config"]
+    if isinstance(c, Mapping):
+        return [dict(c)] * num_envs
+    if isinstance(c, (list, tuple)) and len(c) == num_envs:
+        return list(c)
+    raise errors.InvalidArgumentError(
+        f"{call}: options['config'] must be a dict of per-episode keys"
+        + (f" or a list of {num_envs} such dicts (None keeps a copy's)" if num_envs > 1 else "") + f", got {c!r}")
 
 
 def _in_gym_terms(e: errors.PmtgError, call: str, reset: str) -> errors.PmtgError:
@@ -144,8 +167,9 @@ class PmtgEnv(_Remote, gym.Env):
         self._check_open("env.reset()")
         if seed is not None:
             check_seed("env.reset(seed=...)", seed)
+        configs = episode_configs(options, 1, "env.reset()")
         super().reset(seed=seed)
-        obs, infos = self._session.reset(seed=seed)
+        obs, infos = self._session.reset(seed=seed, configs=configs)
         return obs[0], self._info(infos[0])
 
     def step(self, action: Any):
@@ -212,12 +236,13 @@ class PmtgVectorEnv(_Remote, VectorEnv):
                 check_seed(f"envs.reset(seed=[...])[{i}]", s)
         elif seed is not None:
             check_seed("envs.reset(seed=...)", seed)
+        configs = episode_configs(options, self.num_envs, "envs.reset()")
         # Gymnasium's own RNG takes one int: the first copy's seed.
         super().reset(seed=int(seed[0]) if isinstance(seed, (list, tuple, np.ndarray)) else seed)
         if isinstance(seed, (list, tuple, np.ndarray)):
-            obs, infos = self._session.reset(seeds=[int(s) for s in seed])
+            obs, infos = self._session.reset(seeds=[int(s) for s in seed], configs=configs)
         else:
-            obs, infos = self._session.reset(seed=seed)
+            obs, infos = self._session.reset(seed=seed, configs=configs)
         return obs, self._infos(infos)
 
     def step(self, actions: Any):

@@ -15,7 +15,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from .connection import DEFAULT_TARGET, Connection, as_actions
-from .env import ActionMap, _Remote, box, info_dict
+from .env import ActionMap, _Remote, box, episode_configs, info_dict
 
 
 class PmtgSB3VecEnv(_Remote, VecEnv):
@@ -40,13 +40,17 @@ class PmtgSB3VecEnv(_Remote, VecEnv):
         return [info_dict(self._keys, row) for row in table]
 
     def reset(self) -> np.ndarray:
+        # set_options({"config": {...}}) (SB3's per-env reset options) sets
+        # per-episode keys; envs given no options keep theirs.
+        per_env = [episode_configs(o, 1, f"set_options()[{i}]") for i, o in enumerate(self._options)]
+        configs = [c[0] if c else None for c in per_env] if any(per_env) else None
         seeds = self._seeds
         if any(s is not None for s in seeds):
             if any(s is None for s in seeds):
                 raise ValueError("seed(): either every env gets a seed or none does")
-            obs, infos = self._session.reset(seeds=[int(s) for s in seeds])
+            obs, infos = self._session.reset(seeds=[int(s) for s in seeds], configs=configs)
         else:
-            obs, infos = self._session.reset()
+            obs, infos = self._session.reset(configs=configs)
         self.reset_infos = self._info_dicts(infos)
         self._reset_seeds()
         self._reset_options()

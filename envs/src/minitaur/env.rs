@@ -85,6 +85,9 @@ pub struct Minitaur {
     drawn: Vec<f64>,
     /// IMU readings of the last physics steps, newest last (for latency).
     imu_history: VecDeque<[f64; 4]>,
+    /// The session's `v_max`: the observation spec's bound on the target
+    /// speed, which a per-episode `v_max` may not exceed.
+    v_max_bound: f64,
     time: f64,
     steps: u32,
     max_steps: u32,
@@ -106,6 +109,7 @@ impl Minitaur {
         let Plan { s, layer, spec, max_steps } = Self::plan(c)?;
         let obs_dim = spec.observation.dim();
         let ep = EpisodeParams { latency: s.latency, imu_noise: s.imu_noise };
+        let v_max_bound = s.task.v_max;
         Ok(Self {
             spec,
             robot: Robot::new(s.robot),
@@ -115,6 +119,7 @@ impl Minitaur {
             ep,
             drawn: Vec::new(),
             imu_history: VecDeque::new(),
+            v_max_bound,
             time: 0.0,
             steps: 0,
             max_steps,
@@ -337,6 +342,24 @@ impl Env for Minitaur {
         self.observe(rng, obs);
         self.write_info(info, &StepRecord { u, params, speed, push, fell, error: false });
         Transition { reward: reward as f32, terminated: fell, truncated: truncated && !fell }
+    }
+
+    fn set_episode_config(&mut self, config: &Config) -> Result<(), EnvError> {
+        // Only the schema's per-episode keys differ from the session's config:
+        // the settings parse as at creation (the same cross-key checks), and
+        // of those keys only v_max reaches the spec (the target speed's bound).
+        let s = Settings::from_config(config)?;
+        if s.task.v_max > self.v_max_bound {
+            return Err(super::settings::invalid(
+                "v_max",
+                format!(
+                    "{} exceeds the session's v_max = {} (the observation spec's bound on target_speed); create a session with a larger v_max",
+                    s.task.v_max, self.v_max_bound
+                ),
+            ));
+        }
+        self.s = s;
+        Ok(())
     }
 }
 

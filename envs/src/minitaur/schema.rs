@@ -43,7 +43,7 @@ impl MinitaurKind {
                         &["pmtg", "reactive"],
                     ),
                     K::choice("gait", "TG leg phases", "walk", &["walk", "trot", "bound", "pace", "pronk"]),
-                    K::number("v_max", "top of the target speed profile (m/s)", 0.4, 0.05, 2.0),
+                    K::number("v_max", "top of the target speed profile (m/s)", 0.4, 0.05, 2.0).per_episode(),
                     K::number(
                         "sigma_ratio",
                         "reward width sigma as a fraction of v_max (the paper: 1.0; its '20% of top speed' remark fits 0.2)",
@@ -58,8 +58,9 @@ impl MinitaurKind {
                     K::number("ramp_down_end", "target speed is back at 0 at this fraction", 0.92, 0.0, 1.0),
                     K::flag("pushes", "random pushes on the chassis", true),
                     K::integer("push_count", "pushes per episode", 4, 0, 100),
-                    K::number("push_vertical_max", "largest vertical push component (N)", 60.0, 0.0, 1e4),
-                    K::number("push_horizontal_max", "largest horizontal push component (N)", 10.0, 0.0, 1e4),
+                    K::number("push_vertical_max", "largest vertical push component (N)", 60.0, 0.0, 1e4).per_episode(),
+                    K::number("push_horizontal_max", "largest horizontal push component (N)", 10.0, 0.0, 1e4)
+                        .per_episode(),
                     K::number("push_duration_min", "shortest push (s)", 0.05, 0.002, 5.0),
                     K::number("push_duration_max", "longest push (s)", 0.2, 0.002, 5.0),
                     K::number("physics_dt", "physics step (s), at most 2 ms", 0.002, 0.0002, 0.002),
@@ -72,7 +73,7 @@ impl MinitaurKind {
                         1,
                         16,
                     ),
-                    K::number("friction", "friction coefficient of feet and ground", 1.0, 0.05, 3.0),
+                    K::number("friction", "friction coefficient of feet and ground", 1.0, 0.05, 3.0).per_episode(),
                     K::flag(
                         "self_collision",
                         "robot links collide with each other (chassis, side rails, upper and lower links), as the reference loads the robot",
@@ -113,14 +114,16 @@ impl MinitaurKind {
                         80.0,
                         1.0,
                         1000.0,
-                    ),
+                    )
+                    .per_episode(),
                     K::number(
                         "self_contact_frequency",
                         "natural frequency of the soft contact between robot links (Hz; rapier's contact softness)",
                         30.0,
                         1.0,
                         10000.0,
-                    ),
+                    )
+                    .per_episode(),
                     K::number(
                         "contact_prediction_distance",
                         "rapier's contact prediction distance (m): colliders closer than this (or closing it within a step) are solved as speculative contacts; rapier's 0.02 let lower links push on the chassis across 12-19 mm gaps",
@@ -135,8 +138,8 @@ impl MinitaurKind {
                         0.0,
                         100.0,
                     ),
-                    K::number("mass_scale", "every body's mass and inertia times this", 1.0, 0.5, 2.0),
-                    K::number("motor_strength", "every motor's torque times this", 1.0, 0.3, 2.0),
+                    K::number("mass_scale", "every body's mass and inertia times this", 1.0, 0.5, 2.0).per_episode(),
+                    K::number("motor_strength", "every motor's torque times this", 1.0, 0.3, 2.0).per_episode(),
                     K::number("kp", "motor PD proportional gain (PWM per rad)", 1.0, 0.0, 10.0),
                     K::number("kd", "motor PD derivative gain (PWM s per rad)", 0.02, 0.0, 1.0),
                     K::number(
@@ -145,8 +148,9 @@ impl MinitaurKind {
                         0.0,
                         0.0,
                         1.0,
-                    ),
-                    K::number("latency", "age of the IMU reading the policy sees (s)", 0.0, 0.0, 0.1),
+                    )
+                    .per_episode(),
+                    K::number("latency", "age of the IMU reading the policy sees (s)", 0.0, 0.0, 0.1).per_episode(),
                     K::number("fall_height", "fallen when the chassis is below this height (m)", 0.10, 0.0, 0.3),
                     K::number("residual_limit", "bound of the PMTG residuals (rad)", 0.3, 0.0, 1.5),
                     K::number(

@@ -85,7 +85,7 @@ class ConfigValue(_message.Message):
     def __init__(self, number: _Optional[float] = ..., integer: _Optional[int] = ..., text: _Optional[str] = ..., flag: _Optional[bool] = ...) -> None: ...
 
 class ConfigKeySpec(_message.Message):
-    __slots__ = ("name", "description", "type", "default_value", "min", "max", "choices")
+    __slots__ = ("name", "description", "type", "default_value", "min", "max", "choices", "per_episode")
     NAME_FIELD_NUMBER: _ClassVar[int]
     DESCRIPTION_FIELD_NUMBER: _ClassVar[int]
     TYPE_FIELD_NUMBER: _ClassVar[int]
@@ -93,6 +93,7 @@ class ConfigKeySpec(_message.Message):
     MIN_FIELD_NUMBER: _ClassVar[int]
     MAX_FIELD_NUMBER: _ClassVar[int]
     CHOICES_FIELD_NUMBER: _ClassVar[int]
+    PER_EPISODE_FIELD_NUMBER: _ClassVar[int]
     name: str
     description: str
     type: ConfigType
@@ -100,7 +101,8 @@ class ConfigKeySpec(_message.Message):
     min: float
     max: float
     choices: _containers.RepeatedScalarFieldContainer[str]
-    def __init__(self, name: _Optional[str] = ..., description: _Optional[str] = ..., type: _Optional[_Union[ConfigType, str]] = ..., default_value: _Optional[_Union[ConfigValue, _Mapping]] = ..., min: _Optional[float] = ..., max: _Optional[float] = ..., choices: _Optional[_Iterable[str]] = ...) -> None: ...
+    per_episode: bool
+    def __init__(self, name: _Optional[str] = ..., description: _Optional[str] = ..., type: _Optional[_Union[ConfigType, str]] = ..., default_value: _Optional[_Union[ConfigValue, _Mapping]] = ..., min: _Optional[float] = ..., max: _Optional[float] = ..., choices: _Optional[_Iterable[str]] = ..., per_episode: _Optional[bool] = ...) -> None: ...
 
 class EnvSpec(_message.Message):
     __slots__ = ("observation", "action", "info_keys", "max_episode_steps", "control_dt")
@@ -247,16 +249,31 @@ class CreateSessionResponse(_message.Message):
     def __init__(self, session_id: _Optional[str] = ..., protocol_version: _Optional[str] = ..., spec: _Optional[_Union[EnvSpec, _Mapping]] = ..., num_envs: _Optional[int] = ..., autoreset_mode: _Optional[_Union[AutoresetMode, str]] = ..., config: _Optional[_Mapping[str, ConfigValue]] = ..., seeds: _Optional[_Iterable[int]] = ...) -> None: ...
 
 class ResetRequest(_message.Message):
-    __slots__ = ("session_id", "seed", "seeds", "reset_mask")
+    __slots__ = ("session_id", "seed", "seeds", "reset_mask", "episode_configs")
     SESSION_ID_FIELD_NUMBER: _ClassVar[int]
     SEED_FIELD_NUMBER: _ClassVar[int]
     SEEDS_FIELD_NUMBER: _ClassVar[int]
     RESET_MASK_FIELD_NUMBER: _ClassVar[int]
+    EPISODE_CONFIGS_FIELD_NUMBER: _ClassVar[int]
     session_id: str
     seed: int
     seeds: _containers.RepeatedScalarFieldContainer[int]
     reset_mask: bytes
-    def __init__(self, session_id: _Optional[str] = ..., seed: _Optional[int] = ..., seeds: _Optional[_Iterable[int]] = ..., reset_mask: _Optional[bytes] = ...) -> None: ...
+    episode_configs: _containers.RepeatedCompositeFieldContainer[EpisodeConfig]
+    def __init__(self, session_id: _Optional[str] = ..., seed: _Optional[int] = ..., seeds: _Optional[_Iterable[int]] = ..., reset_mask: _Optional[bytes] = ..., episode_configs: _Optional[_Iterable[_Union[EpisodeConfig, _Mapping]]] = ...) -> None: ...
+
+class EpisodeConfig(_message.Message):
+    __slots__ = ("config",)
+    class ConfigEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: ConfigValue
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[_Union[ConfigValue, _Mapping]] = ...) -> None: ...
+    CONFIG_FIELD_NUMBER: _ClassVar[int]
+    config: _containers.MessageMap[str, ConfigValue]
+    def __init__(self, config: _Optional[_Mapping[str, ConfigValue]] = ...) -> None: ...
 
 class ResetResponse(_message.Message):
     __slots__ = ("observations", "infos")

@@ -120,7 +120,8 @@ class EnvServiceServicer:
 
     def Reset(self, request, context):
         """Resets every env copy of a session (or those selected by `reset_mask`)
-        and returns the first observations.
+        and returns the first observations. A reset may carry per-copy episode
+        configs for the env's per-episode keys (`ConfigKeySpec.per_episode`).
         """
         context.set_code(grpc.StatusCode.UNIMPLEMENTED)
         context.set_details('Method not implemented!')
