@@ -35,6 +35,19 @@ pub trait Env: Send + std::fmt::Debug {
     /// cross-key check rejects. The spec never changes: a per-episode key
     /// that would change it must be refused here.
     fn set_episode_config(&mut self, config: &Config) -> Result<(), EnvError>;
+    /// Writes everything a step or reset changes (physics, TG, episode
+    /// values, buffers, counters) for a snapshot; the config is the
+    /// session's business. `None`: this env has no snapshots.
+    fn save_state(&self) -> Option<Vec<u8>> {
+        None
+    }
+    /// Restores what [`Env::save_state`] wrote into a copy built from the
+    /// same config (and episode config). Refuses bytes that are not such a
+    /// state, never panics on them.
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), EnvError> {
+        let _ = bytes;
+        Err(crate::snapshot::bad("this environment has no snapshots"))
+    }
 }
 
 /// An environment family: its id, config schema and a constructor.

@@ -68,6 +68,11 @@ pub enum EnvError {
     )]
     EpisodeEnded { session: String, env: usize },
 
+    /// A snapshot that cannot be restored (not one, corrupted, truncated,
+    /// another format or software version, another env's state).
+    #[error("snapshot: {reason}")]
+    Snapshot { reason: String },
+
     /// A bug: an env step panicked or an invariant broke. The session is closed.
     #[error("internal error in session {session}: {message}")]
     Internal { session: String, message: String },

@@ -5,6 +5,7 @@
 //! * [`env`]: the [`env::Env`] trait and the [`env::Catalog`] of hosted
 //!   environments (the environments themselves are the `pmtg-envs` crate).
 //! * [`session`]: batched sessions with seeding and Gymnasium-style autoreset.
+//! * [`snapshot`]: the checksummed byte format of one env copy's state.
 //! * [`contract`]: the generic contract every environment must pass.
 //! * [`policy`]: the linear and MLP policies ARS trains and the server can run;
 //!   [`stats`]: the running observation statistics of their normaliser.
@@ -21,6 +22,7 @@ pub mod policy;
 pub mod rng;
 pub mod rollout;
 pub mod session;
+pub mod snapshot;
 pub mod spec;
 pub mod stats;
 pub mod tg;

@@ -7,7 +7,7 @@ use crate::spec::TensorSpec;
 use crate::tg::TrajectoryGenerator;
 
 /// Wraps a trajectory generator and applies the PMTG action split.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct PmtgLayer<T: TrajectoryGenerator> {
     tg: T,
     residual_dim: usize,
@@ -36,6 +36,21 @@ impl<T: TrajectoryGenerator> PmtgLayer<T> {
     /// The observation elements the layer appends.
     pub fn observation_extension() -> TensorSpec {
         TensorSpec::from_elements("tg", &[("tg_phase_sin", -1.0, 1.0), ("tg_phase_cos", -1.0, 1.0)])
+    }
+
+    /// Writes the layer's state (TG, last parameters and output) for a snapshot.
+    pub fn save(&self, w: &mut crate::snapshot::Writer) {
+        self.tg.save(w);
+        w.f64s(&self.params);
+        w.f64s(&self.u_tg);
+    }
+
+    /// Reads what [`PmtgLayer::save`] wrote.
+    pub fn load(&mut self, r: &mut crate::snapshot::Reader<'_>) -> Result<(), crate::error::EnvError> {
+        self.tg.load(r)?;
+        self.params = r.f64s_exact(self.params.len(), "TG parameters")?;
+        self.u_tg = r.f64s_exact(self.u_tg.len(), "TG output")?;
+        Ok(())
     }
 
     /// Restarts the TG.

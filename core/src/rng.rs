@@ -23,6 +23,17 @@ impl Rng {
         Self { s: [splitmix64(&mut sm), splitmix64(&mut sm), splitmix64(&mut sm), splitmix64(&mut sm)] }
     }
 
+    /// The generator's state (for snapshots).
+    pub fn state(&self) -> [u64; 4] {
+        self.s
+    }
+
+    /// A generator in `state` (from [`Rng::state`]); the all-zero state,
+    /// which xoshiro never leaves, is refused.
+    pub fn from_state(state: [u64; 4]) -> Option<Self> {
+        (state != [0; 4]).then_some(Self { s: state })
+    }
+
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         let result = self.s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);

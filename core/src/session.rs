@@ -192,6 +192,12 @@ impl Session {
         self.step_cost
     }
 
+    /// The current observations and infos of every copy (what the last reset
+    /// or step returned).
+    pub fn current(&self) -> ResetOutput {
+        ResetOutput { observations: self.obs.clone(), infos: self.info.clone() }
+    }
+
     /// The episode overrides copy `env` runs under (empty: the session's config).
     pub fn episode_overrides(&self, env: usize) -> Overrides {
         self.slots[env].episode.as_ref().map(|(o, _)| o.clone()).unwrap_or_default()
@@ -367,6 +373,115 @@ impl Session {
         out.observations = self.obs.clone();
         out.infos = self.info.clone();
         Ok(out)
+    }
+}
+
+/// One env copy's snapshot: the bytes and their state hash.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// The snapshot (`crate::snapshot`'s format).
+    pub bytes: Vec<u8>,
+    /// Its FNV-1a hash, as 16 hex digits.
+    pub hash: String,
+}
+
+fn mode_byte(m: AutoresetMode) -> u8 {
+    match m {
+        AutoresetMode::NextStep => 0,
+        AutoresetMode::SameStep => 1,
+        AutoresetMode::Disabled => 2,
+    }
+}
+
+impl Session {
+    /// A snapshot of copy `env`: what a one-copy session made by
+    /// [`Session::restore`] continues from, bit for bit.
+    pub fn snapshot(&self, env: usize) -> Result<Snapshot, EnvError> {
+        use crate::snapshot::{Writer, seal};
+        let n = self.num_envs();
+        let slot = self.slots.get(env).ok_or_else(|| EnvError::InvalidArgument {
+            field: "env_index".into(),
+            reason: format!("{env} is not a copy of this session (num_envs = {n})"),
+        })?;
+        if !self.started {
+            return Err(EnvError::NotReset { session: self.id.clone() });
+        }
+        let state = slot.env.save_state().ok_or_else(|| EnvError::InvalidArgument {
+            field: "session_id".into(),
+            reason: format!("env {:?} has no snapshots", self.env_id),
+        })?;
+        let mut w = Writer::new();
+        w.str(&self.env_id);
+        w.overrides(self.config.values());
+        w.overrides(&self.episode_overrides(env));
+        w.u8(mode_byte(self.mode));
+        w.u64(self.seeds[env]);
+        for x in slot.rng.state() {
+            w.u64(x);
+        }
+        w.u8(u8::from(slot.ended));
+        let (od, id) = (self.spec.observation.dim(), self.spec.info_keys.len());
+        w.f32s(&self.obs[env * od..(env + 1) * od]);
+        w.f32s(&self.info[env * id..(env + 1) * id]);
+        w.bytes(&state);
+        let (bytes, hash) = seal(&w.into_bytes());
+        Ok(Snapshot { bytes, hash: format!("{hash:016x}") })
+    }
+
+    /// A one-copy session `id` in the state a [`Session::snapshot`] saved,
+    /// its env taken from `catalog`. Refuses (with [`EnvError::Snapshot`]
+    /// naming the problem) bytes that are not a snapshot, are truncated or
+    /// corrupted, come from another format or software version, or hold a
+    /// state the env does not accept.
+    /// `id` names the session from its env id.
+    pub fn restore(
+        id: impl FnOnce(&str) -> String,
+        catalog: &crate::env::Catalog,
+        bytes: &[u8],
+    ) -> Result<(Self, String), EnvError> {
+        use crate::snapshot::{Reader, bad, open};
+        let (body, hash) = open(bytes)?;
+        let mut r = Reader::new(body, "snapshot");
+        let env_id = r.str()?;
+        let kind = catalog.get(&env_id).map_err(|_| bad(format!("its env {env_id:?} is not hosted here")))?;
+        let config = r.overrides()?;
+        let episode = r.overrides()?;
+        let mode = match r.u8()? {
+            0 => AutoresetMode::NextStep,
+            1 => AutoresetMode::SameStep,
+            2 => AutoresetMode::Disabled,
+            b => return Err(bad(format!("autoreset mode byte {b} is unknown"))),
+        };
+        let seed = r.u64()?;
+        let rng = [r.u64()?, r.u64()?, r.u64()?, r.u64()?];
+        let ended = r.flag()?;
+        let (obs, info) = (r.f32s()?, r.f32s()?);
+        let state = r.bytes()?;
+        r.finish()?;
+        let inside = |e: EnvError| bad(format!("its config is refused here: {e}"));
+        let mut session = Session::new(id(&env_id), kind.as_ref(), &config, vec![seed], mode).map_err(inside)?;
+        if !episode.is_empty() {
+            let resolved = session.schema.resolve_episode(&session.config, &episode).map_err(inside)?;
+            session.slots[0].env.set_episode_config(&resolved).map_err(inside)?;
+            session.slots[0].episode = Some((episode, resolved));
+        }
+        let slot = &mut session.slots[0];
+        slot.rng = crate::rng::Rng::from_state(rng).ok_or_else(|| bad("its random stream state is all zero"))?;
+        slot.ended = ended;
+        slot.env.load_state(state)?;
+        if obs.len() != session.obs.len() || info.len() != session.info.len() {
+            return Err(bad(format!(
+                "its observation and info rows have {} and {} values, the env's {} and {}",
+                obs.len(),
+                info.len(),
+                session.obs.len(),
+                session.info.len()
+            )));
+        }
+        session.obs = obs;
+        session.info = info;
+        session.started = true;
+        Ok((session, format!("{hash:016x}")))
     }
 }
 

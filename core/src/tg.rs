@@ -30,6 +30,19 @@ pub trait TrajectoryGenerator: Send + std::fmt::Debug {
     fn step(&mut self, params: &[f64], dt: f64, out: &mut [f64]);
     /// The current phase in `[0, 2 pi)`.
     fn phase(&self) -> f64;
+    /// Writes the state a step changes (for snapshots).
+    fn save(&self, w: &mut crate::snapshot::Writer);
+    /// Reads what [`TrajectoryGenerator::save`] wrote.
+    fn load(&mut self, r: &mut crate::snapshot::Reader<'_>) -> Result<(), crate::error::EnvError>;
+}
+
+/// A phase read from a snapshot: finite and in `[0, 2 pi)`.
+fn phase_from(r: &mut crate::snapshot::Reader<'_>) -> Result<f64, crate::error::EnvError> {
+    let p = r.f64()?;
+    if !(0.0..TAU).contains(&p) {
+        return Err(crate::snapshot::bad(format!("TG phase {p} is outside [0, 2 pi)")));
+    }
+    Ok(p)
 }
 
 /// Appendix equation (1): the next phase for frequency `f` (Hz) over `dt` seconds.
@@ -86,6 +99,13 @@ impl TrajectoryGenerator for FigureEightTg {
     }
     fn phase(&self) -> f64 {
         self.phase
+    }
+    fn save(&self, w: &mut crate::snapshot::Writer) {
+        w.f64(self.phase);
+    }
+    fn load(&mut self, r: &mut crate::snapshot::Reader<'_>) -> Result<(), crate::error::EnvError> {
+        self.phase = phase_from(r)?;
+        Ok(())
     }
 }
 
@@ -288,6 +308,16 @@ impl TrajectoryGenerator for LegTg {
     }
     fn phase(&self) -> f64 {
         self.phase
+    }
+    fn save(&self, w: &mut crate::snapshot::Writer) {
+        w.f64(self.phase);
+        w.f64s(&self.applied);
+    }
+    fn load(&mut self, r: &mut crate::snapshot::Reader<'_>) -> Result<(), crate::error::EnvError> {
+        self.phase = phase_from(r)?;
+        let a = r.f64s_exact(3, "TG parameters")?;
+        self.applied = [a[0], a[1], a[2]];
+        Ok(())
     }
 }
 

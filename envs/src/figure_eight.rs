@@ -27,6 +27,7 @@ use pmtg_core::env::{Env, EnvKind, Transition};
 use pmtg_core::error::EnvError;
 use pmtg_core::pmtg::PmtgLayer;
 use pmtg_core::rng::Rng;
+use pmtg_core::snapshot::{Reader, Writer, bad};
 use pmtg_core::spec::{EnvSpec, TensorSpec};
 use pmtg_core::tg::{FigureEightTg, TrajectoryGenerator};
 
@@ -231,6 +232,32 @@ impl Env for FigureEight {
         self.k += 1;
         self.observe(obs, info);
         Transition { reward: -info[2], terminated: false, truncated: self.k >= self.episode_steps }
+    }
+
+    fn save_state(&self) -> Option<Vec<u8>> {
+        let mut w = Writer::new();
+        w.str(ID);
+        w.f64s(&self.pos);
+        w.u64(u64::from(self.k));
+        self.layer.save(&mut w);
+        Some(w.into_bytes())
+    }
+
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), EnvError> {
+        let mut r = Reader::new(bytes, "figure-eight state");
+        if r.str()? != ID {
+            return Err(bad("its state is not a figure-eight's"));
+        }
+        let pos = r.f64s_exact(2, "position")?;
+        let k = r.u64()?;
+        let mut layer = self.layer.clone();
+        layer.load(&mut r)?;
+        r.finish()?;
+        if pos.iter().any(|p| !(-1.0..=1.0).contains(p)) || k > u64::from(self.episode_steps) {
+            return Err(bad(format!("position {pos:?} or step {k} is outside this env's square or episode")));
+        }
+        (self.pos, self.k, self.layer) = ([pos[0], pos[1]], k as u32, layer);
+        Ok(())
     }
 
     fn set_episode_config(&mut self, config: &Config) -> Result<(), EnvError> {

@@ -1,6 +1,6 @@
 //! One fuzz input through request decoding and validation, without a
 //! network: the first byte picks the message (create, describe, step,
-//! reset, run-episodes), the rest is its protobuf encoding. Whatever the bytes, decoding
+//! reset, run-episodes, restore-snapshot), the rest is its protobuf encoding. Whatever the bytes, decoding
 //! and the domain either accept the request or refuse it with a client-error
 //! status; a panic, an INTERNAL or UNKNOWN status, an empty message or a
 //! non-finite number in an accepted answer is a bug (the function panics).
@@ -43,7 +43,7 @@ fn session() -> Session {
 /// Runs one input; panics on a bug.
 pub fn one_input(data: &[u8]) {
     let Some((&which, body)) = data.split_first() else { return };
-    match which % 5 {
+    match which % 6 {
         0 => {
             let Ok(req) = proto::CreateSessionRequest::decode(body) else { return };
             let req = match decode_create(req) {
@@ -99,6 +99,18 @@ pub fn one_input(data: &[u8]) {
                     finite(&out.observations);
                     finite(&out.rewards);
                     finite(&out.infos);
+                }
+                Err(e) => refused(e),
+            }
+        }
+        5 => {
+            // RestoreSnapshot's bytes: a session or a snapshot error, never a
+            // panic (the body may be anything, the hash included).
+            let Ok(req) = proto::RestoreSnapshotRequest::decode(body) else { return };
+            match Session::restore(|e| format!("{e}-fuzz"), &pmtg_envs::catalog(), &req.snapshot) {
+                Ok((s, _)) => {
+                    finite(&s.current().observations);
+                    let _ = s.snapshot(0).expect("a restored session snapshots");
                 }
                 Err(e) => refused(e),
             }
@@ -195,6 +207,12 @@ mod tests {
         };
         let run = proto::RunEpisodesRequest { policy: Some(policy), seeds: vec![1], ..Default::default() };
         valid.push([vec![4u8], run.encode_to_vec()].concat());
+        // A real snapshot (a figure-eight after a few steps), to flip bits of.
+        let mut s = session();
+        s.step(&[0.1; 8]).expect("step");
+        let snap =
+            proto::RestoreSnapshotRequest { snapshot: s.snapshot(1).expect("snapshot").bytes, ..Default::default() };
+        valid.push([vec![5u8], snap.encode_to_vec()].concat());
         for v in &valid {
             one_input(v);
         }

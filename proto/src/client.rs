@@ -289,6 +289,19 @@ impl Client {
             .collect()
     }
 
+    /// Creates a one-copy session from a snapshot ([`RemoteSession::snapshot`]);
+    /// returns it with its current observation and info and the state hash.
+    pub async fn restore(&self, snapshot: Vec<u8>) -> Result<(RemoteSession, ResetOutput, String), Status> {
+        let mut inner = self.inner.clone();
+        let req = proto::RestoreSnapshotRequest { snapshot, client_protocol_version: PROTOCOL_VERSION.to_owned() };
+        let r = inner.restore_snapshot(req).await?.into_inner();
+        let c = r.session.ok_or_else(|| Status::data_loss("restore: no session"))?;
+        let spec = c.spec.as_ref().and_then(spec_from_proto).ok_or_else(|| Status::data_loss("restore: no spec"))?;
+        let current = reset_output(proto::ResetResponse { observations: r.observations, infos: r.infos })?;
+        let session = RemoteSession { inner, id: c.session_id, spec, num_envs: c.num_envs as usize, seeds: c.seeds };
+        Ok((session, current, r.state_hash))
+    }
+
     /// Opens a Session stream.
     pub async fn stream(&self) -> Result<StreamSession, Status> {
         let (tx, rx) = mpsc::channel(16);
@@ -340,6 +353,13 @@ impl RemoteSession {
     ) -> Result<ResetOutput, Status> {
         let r = self.inner.reset(reset_request(&self.id, seeds, mask, configs)).await?.into_inner();
         reset_output(r)
+    }
+
+    /// A snapshot of copy `env_index` and its state hash (`SaveSnapshot`).
+    pub async fn snapshot(&mut self, env_index: usize) -> Result<(Vec<u8>, String), Status> {
+        let req = proto::SaveSnapshotRequest { session_id: self.id.clone(), env_index: env_index as u32 };
+        let r = self.inner.save_snapshot(req).await?.into_inner();
+        Ok((r.snapshot, r.state_hash))
     }
 
     /// Steps with `[num_envs, action_dim]` actions.

@@ -16,6 +16,7 @@ pub fn code_of(e: &EnvError) -> Code {
         | EnvError::ConfigChoice { .. }
         | EnvError::ConfigInvalid { .. }
         | EnvError::NotPerEpisode { .. }
+        | EnvError::Snapshot { .. }
         | EnvError::InvalidArgument { .. }
         | EnvError::ActionShape { .. }
         | EnvError::NonFiniteAction { .. }

@@ -231,6 +231,33 @@ impl Registry {
                     session: id.clone(),
                     message: format!("session construction failed: {e}"),
                 })??;
+        self.register(id, session)
+    }
+
+    /// Builds a one-copy session from a snapshot (on the blocking pool) and
+    /// registers it; returns its id, the state hash and the session.
+    pub(crate) async fn restore(
+        &self,
+        bytes: Vec<u8>,
+    ) -> Result<(String, String, Arc<tokio::sync::Mutex<Session>>), ServerError> {
+        if self.shutting_down.load(Ordering::SeqCst) {
+            return Err(ServerError::ShuttingDown);
+        }
+        self.check_capacity()?;
+        let catalog = self.catalog.clone();
+        let (session, hash) = tokio::task::spawn_blocking(move || Session::restore(new_session_id, &catalog, &bytes))
+            .await
+            .map_err(|e| EnvError::Internal { session: "restore".into(), message: format!("restore failed: {e}") })??;
+        let id = session.id().to_owned();
+        let (id, session) = self.register(id, session)?;
+        Ok((id, hash, session))
+    }
+
+    fn register(
+        &self,
+        id: String,
+        session: Session,
+    ) -> Result<(String, Arc<tokio::sync::Mutex<Session>>), ServerError> {
         let session = Arc::new(tokio::sync::Mutex::new(session));
         let mut table = self.table();
         // Re-check under the lock: other creates may have raced us.

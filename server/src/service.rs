@@ -78,24 +78,38 @@ impl EnvServiceImpl {
         &self,
         req: proto::CreateSessionRequest,
     ) -> Result<(String, proto::CreateSessionResponse), ServerError> {
-        if !req.client_protocol_version.is_empty() && major(&req.client_protocol_version) != major(PROTOCOL_VERSION) {
-            return Err(ServerError::ProtocolMismatch {
-                client: req.client_protocol_version,
-                server: PROTOCOL_VERSION.to_owned(),
-            });
-        }
+        check_protocol(&req.client_protocol_version)?;
         let (id, session) = self.registry.create(decode_create(req)?).await?;
-        let s = session.lock().await;
-        let resp = proto::CreateSessionResponse {
-            session_id: id.clone(),
-            protocol_version: PROTOCOL_VERSION.to_owned(),
-            spec: Some(spec_to_proto(s.spec())),
-            num_envs: s.num_envs() as u32,
-            autoreset_mode: autoreset_to_proto(s.autoreset_mode()) as i32,
-            config: config_to_proto(s.config().values()),
-            seeds: s.initial_seeds().to_vec(),
-        };
+        let resp = session_response(&id, &*session.lock().await);
         Ok((id, resp))
+    }
+
+    async fn do_save_snapshot(
+        &self,
+        req: proto::SaveSnapshotRequest,
+    ) -> Result<proto::SaveSnapshotResponse, ServerError> {
+        let index = req.env_index as usize;
+        let (snap, env_id) = self
+            .registry
+            .with_session(&req.session_id, CallKind::Other, move |s| Ok((s.snapshot(index)?, s.env_id().to_owned())))
+            .await?;
+        Ok(proto::SaveSnapshotResponse { snapshot: snap.bytes, state_hash: snap.hash, env_id })
+    }
+
+    async fn do_restore_snapshot(
+        &self,
+        req: proto::RestoreSnapshotRequest,
+    ) -> Result<proto::RestoreSnapshotResponse, ServerError> {
+        check_protocol(&req.client_protocol_version)?;
+        let (id, state_hash, session) = self.registry.restore(req.snapshot).await?;
+        let s = session.lock().await;
+        let current = s.current();
+        Ok(proto::RestoreSnapshotResponse {
+            session: Some(session_response(&id, &s)),
+            observations: encode_f32(&current.observations),
+            infos: encode_f32(&current.infos),
+            state_hash,
+        })
     }
 
     async fn do_reset(&self, req: proto::ResetRequest) -> Result<proto::ResetResponse, ServerError> {
@@ -234,6 +248,27 @@ impl EnvServiceImpl {
     }
 }
 
+/// Refuses a client whose protocol major version differs (empty: no check).
+fn check_protocol(client: &str) -> Result<(), ServerError> {
+    if !client.is_empty() && major(client) != major(PROTOCOL_VERSION) {
+        return Err(ServerError::ProtocolMismatch { client: client.to_owned(), server: PROTOCOL_VERSION.to_owned() });
+    }
+    Ok(())
+}
+
+/// How CreateSession (and RestoreSnapshot) describe a session.
+fn session_response(id: &str, s: &pmtg_core::Session) -> proto::CreateSessionResponse {
+    proto::CreateSessionResponse {
+        session_id: id.to_owned(),
+        protocol_version: PROTOCOL_VERSION.to_owned(),
+        spec: Some(spec_to_proto(s.spec())),
+        num_envs: s.num_envs() as u32,
+        autoreset_mode: autoreset_to_proto(s.autoreset_mode()) as i32,
+        config: config_to_proto(s.config().values()),
+        seeds: s.initial_seeds().to_vec(),
+    }
+}
+
 #[tonic::async_trait]
 impl EnvService for EnvServiceImpl {
     async fn get_server_info(
@@ -286,6 +321,20 @@ impl EnvService for EnvServiceImpl {
         request: Request<proto::CloseSessionRequest>,
     ) -> Result<Response<proto::CloseSessionResponse>, Status> {
         Ok(Response::new(self.do_close(request.into_inner())?))
+    }
+
+    async fn save_snapshot(
+        &self,
+        request: Request<proto::SaveSnapshotRequest>,
+    ) -> Result<Response<proto::SaveSnapshotResponse>, Status> {
+        Ok(Response::new(self.do_save_snapshot(request.into_inner()).await?))
+    }
+
+    async fn restore_snapshot(
+        &self,
+        request: Request<proto::RestoreSnapshotRequest>,
+    ) -> Result<Response<proto::RestoreSnapshotResponse>, Status> {
+        Ok(Response::new(self.do_restore_snapshot(request.into_inner()).await?))
     }
 
     type RunEpisodesStream = ReceiverStream<Result<proto::EpisodeResult, Status>>;

@@ -34,6 +34,7 @@ use pmtg_core::env::{Env, Transition};
 use pmtg_core::error::EnvError;
 use pmtg_core::pmtg::PmtgLayer;
 use pmtg_core::rng::Rng;
+use pmtg_core::snapshot::{Reader, Writer, bad};
 use pmtg_core::spec::{EnvSpec, TensorSpec};
 use pmtg_core::tg::{self, LegTg, LegTgConstants, LegTgParams, TrajectoryGenerator};
 
@@ -242,23 +243,29 @@ impl Minitaur {
     /// randomised key, in [`RANDOMIZABLE`] order, before the pushes) and
     /// returns the robot settings for the episode.
     fn sample_episode(&mut self, rng: &mut Rng) -> RobotConfig {
+        self.drawn = self.s.randomize.iter().map(|r| rng.range(r.low, r.high)).collect();
+        let (robot, ep) = self.episode_settings(&self.drawn);
+        self.ep = ep;
+        robot
+    }
+
+    /// The robot settings and episode values for drawn values `drawn` (in
+    /// [`Settings::randomize`] order).
+    fn episode_settings(&self, drawn: &[f64]) -> (RobotConfig, EpisodeParams) {
         let mut robot = self.s.robot;
-        self.ep = EpisodeParams { latency: self.s.latency, imu_noise: self.s.imu_noise };
-        self.drawn.clear();
-        for r in &self.s.randomize {
-            let v = rng.range(r.low, r.high);
-            self.drawn.push(v);
+        let mut ep = EpisodeParams { latency: self.s.latency, imu_noise: self.s.imu_noise };
+        for (r, &v) in self.s.randomize.iter().zip(drawn) {
             match r.key {
                 RandomKey::Friction => robot.friction = v,
                 RandomKey::MassScale => robot.mass_scale = v,
                 RandomKey::MotorStrength => robot.motor.strength = v,
-                RandomKey::Latency => self.ep.latency = v,
-                RandomKey::ImuNoise => self.ep.imu_noise = v,
+                RandomKey::Latency => ep.latency = v,
+                RandomKey::ImuNoise => ep.imu_noise = v,
                 RandomKey::GroundContactFrequency => robot.model.ground_contact_frequency = v,
                 RandomKey::SelfContactFrequency => robot.model.self_contact_frequency = v,
             }
         }
-        robot
+        (robot, ep)
     }
 
     /// Leg poses to the eight motor targets.
@@ -342,6 +349,76 @@ impl Env for Minitaur {
         self.observe(rng, obs);
         self.write_info(info, &StepRecord { u, params, speed, push, fell, error: false });
         Transition { reward: reward as f32, terminated: fell, truncated: truncated && !fell }
+    }
+
+    fn save_state(&self) -> Option<Vec<u8>> {
+        let mut w = Writer::new();
+        w.str(ID);
+        w.f64s(&self.drawn);
+        w.bytes(&self.robot.save_world());
+        self.layer.save(&mut w);
+        w.u64(self.pushes.len() as u64);
+        for p in &self.pushes {
+            w.f64s(&[p.start, p.end, p.force[0], p.force[1], p.force[2]]);
+        }
+        w.u64(self.imu_history.len() as u64);
+        for r in &self.imu_history {
+            w.f64s(r);
+        }
+        w.f64(self.time);
+        w.u64(u64::from(self.steps));
+        w.f32s(&self.last_obs);
+        Some(w.into_bytes())
+    }
+
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), EnvError> {
+        let mut r = Reader::new(bytes, "minitaur state");
+        if r.str()? != ID {
+            return Err(bad("its state is not a minitaur's"));
+        }
+        let drawn = r.f64s_exact(self.s.randomize.len(), "randomised values")?;
+        for (k, (v, range)) in drawn.iter().zip(&self.s.randomize).enumerate() {
+            if !(range.low..=range.high).contains(v) {
+                return Err(bad(format!(
+                    "randomised value {k} ({}) = {v} is outside [{}, {}]",
+                    range.key.name(),
+                    range.low,
+                    range.high
+                )));
+            }
+        }
+        let (config, ep) = self.episode_settings(&drawn);
+        let mut robot = Robot::new(config);
+        robot.load_world(r.bytes()?).map_err(bad)?;
+        let mut layer = self.layer.clone();
+        layer.load(&mut r)?;
+        let n = r.u64()?;
+        if n > 1000 {
+            return Err(bad(format!("{n} pushes is more than an episode has")));
+        }
+        let pushes = (0..n)
+            .map(|_| {
+                let v = r.f64s_exact(5, "push")?;
+                Ok(Push { start: v[0], end: v[1], force: [v[2], v[3], v[4]] })
+            })
+            .collect::<Result<Vec<_>, EnvError>>()?;
+        let n = r.u64()?;
+        if n > 10_000 {
+            return Err(bad(format!("an IMU history of {n} readings is longer than any latency needs")));
+        }
+        let history = (0..n)
+            .map(|_| r.f64s_exact(4, "IMU reading").map(|v| [v[0], v[1], v[2], v[3]]))
+            .collect::<Result<VecDeque<_>, EnvError>>()?;
+        let time = r.f64()?;
+        let steps = u32::try_from(r.u64()?).map_err(|_| bad("step counter out of range"))?;
+        let last_obs = r.f32s()?;
+        r.finish()?;
+        if last_obs.len() != self.last_obs.len() || !time.is_finite() || steps > self.max_steps {
+            return Err(bad("its observation size, time or step counter does not fit this env"));
+        }
+        (self.drawn, self.ep, self.robot, self.layer, self.pushes) = (drawn, ep, robot, layer, pushes);
+        (self.imu_history, self.time, self.steps, self.last_obs) = (history, time, steps, last_obs);
+        Ok(())
     }
 
     fn set_episode_config(&mut self, config: &Config) -> Result<(), EnvError> {

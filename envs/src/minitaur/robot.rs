@@ -627,6 +627,78 @@ impl Robot {
         torques
     }
 
+    /// The physics state (every body, collider, joint, contact and the
+    /// broad phase) and the blow-up flag, as bytes.
+    pub fn save_world(&self) -> Vec<u8> {
+        let mut out = vec![u8::from(self.blown_up)];
+        let world = bincode::serde::encode_to_vec(&self.world, bincode::config::standard())
+            .expect("a physics world always serialises");
+        out.extend_from_slice(&world);
+        out
+    }
+
+    /// Restores what [`Robot::save_world`] wrote into a robot built from the
+    /// same config; refuses bytes that are not such a world (its body count
+    /// and kinds must be this robot's).
+    pub fn load_world(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let (&flag, rest) = bytes.split_first().ok_or("empty physics state")?;
+        let blown_up = match flag {
+            0 => false,
+            1 => true,
+            b => return Err(format!("physics state flag {b} is neither 0 nor 1")),
+        };
+        let limits = bincode::config::standard().with_limit::<{ 64 << 20 }>();
+        let (world, used): (PhysicsWorld, usize) =
+            bincode::serde::decode_from_slice(rest, limits).map_err(|e| format!("physics state: {e}"))?;
+        if used != rest.len() {
+            return Err(format!("physics state: {} unexpected trailing bytes", rest.len() - used));
+        }
+        let same = world.bodies.len() == self.world.bodies.len()
+            && world.colliders.len() == self.world.colliders.len()
+            && world.impulse_joints.len() == self.world.impulse_joints.len()
+            && self
+                .handles()
+                .all(|h| world.bodies.get(h).is_some_and(|b| b.body_type() == self.world.bodies[h].body_type()));
+        if !same {
+            return Err("physics state: its bodies, colliders or joints are not this robot's".into());
+        }
+        let finite = world.bodies.iter().all(|(_, b)| {
+            let (p, q, v, w) = (b.translation(), b.rotation(), b.linvel(), b.angvel());
+            [p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z].iter().all(|x| x.is_finite())
+        });
+        if !finite && !blown_up {
+            return Err("physics state: a body's pose or velocity is not finite".into());
+        }
+        let params = &world.integration_parameters;
+        if params.dt != self.world.integration_parameters.dt {
+            return Err(format!(
+                "physics state: step {} s, this robot's {} s",
+                params.dt, self.world.integration_parameters.dt
+            ));
+        }
+        let PhysicsWorld {
+            islands,
+            broad_phase,
+            narrow_phase,
+            bodies,
+            colliders,
+            impulse_joints,
+            multibody_joints,
+            soft_bodies,
+            ..
+        } = world;
+        self.world.islands = islands;
+        self.world.broad_phase = broad_phase;
+        self.world.narrow_phase = narrow_phase;
+        self.world.bodies = bodies;
+        self.world.colliders = colliders;
+        self.world.impulse_joints = impulse_joints;
+        self.world.multibody_joints = multibody_joints;
+        self.world.soft_bodies = soft_bodies;
+        self.blown_up = blown_up;
+        Ok(())
+    }
+
     /// Chassis position (m).
     pub fn base_position(&self) -> [f64; 3] {
         let p = self.body(self.chassis).translation();

@@ -283,6 +283,44 @@ class ResetResponse(_message.Message):
     infos: bytes
     def __init__(self, observations: _Optional[bytes] = ..., infos: _Optional[bytes] = ...) -> None: ...
 
+class SaveSnapshotRequest(_message.Message):
+    __slots__ = ("session_id", "env_index")
+    SESSION_ID_FIELD_NUMBER: _ClassVar[int]
+    ENV_INDEX_FIELD_NUMBER: _ClassVar[int]
+    session_id: str
+    env_index: int
+    def __init__(self, session_id: _Optional[str] = ..., env_index: _Optional[int] = ...) -> None: ...
+
+class SaveSnapshotResponse(_message.Message):
+    __slots__ = ("snapshot", "state_hash", "env_id")
+    SNAPSHOT_FIELD_NUMBER: _ClassVar[int]
+    STATE_HASH_FIELD_NUMBER: _ClassVar[int]
+    ENV_ID_FIELD_NUMBER: _ClassVar[int]
+    snapshot: bytes
+    state_hash: str
+    env_id: str
+    def __init__(self, snapshot: _Optional[bytes] = ..., state_hash: _Optional[str] = ..., env_id: _Optional[str] = ...) -> None: ...
+
+class RestoreSnapshotRequest(_message.Message):
+    __slots__ = ("snapshot", "client_protocol_version")
+    SNAPSHOT_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
+    snapshot: bytes
+    client_protocol_version: str
+    def __init__(self, snapshot: _Optional[bytes] = ..., client_protocol_version: _Optional[str] = ...) -> None: ...
+
+class RestoreSnapshotResponse(_message.Message):
+    __slots__ = ("session", "observations", "infos", "state_hash")
+    SESSION_FIELD_NUMBER: _ClassVar[int]
+    OBSERVATIONS_FIELD_NUMBER: _ClassVar[int]
+    INFOS_FIELD_NUMBER: _ClassVar[int]
+    STATE_HASH_FIELD_NUMBER: _ClassVar[int]
+    session: CreateSessionResponse
+    observations: bytes
+    infos: bytes
+    state_hash: str
+    def __init__(self, session: _Optional[_Union[CreateSessionResponse, _Mapping]] = ..., observations: _Optional[bytes] = ..., infos: _Optional[bytes] = ..., state_hash: _Optional[str] = ...) -> None: ...
+
 class StepRequest(_message.Message):
     __slots__ = ("session_id", "actions")
     SESSION_ID_FIELD_NUMBER: _ClassVar[int]

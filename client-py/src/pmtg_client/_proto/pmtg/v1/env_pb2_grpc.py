@@ -80,6 +80,16 @@ class EnvServiceStub:
                 request_serializer=pmtg_dot_v1_dot_env__pb2.RunEpisodesRequest.SerializeToString,
                 response_deserializer=pmtg_dot_v1_dot_env__pb2.EpisodeResult.FromString,
                 _registered_method=True)
+        self.SaveSnapshot = channel.unary_unary(
+                '/pmtg.v1.EnvService/SaveSnapshot',
+                request_serializer=pmtg_dot_v1_dot_env__pb2.SaveSnapshotRequest.SerializeToString,
+                response_deserializer=pmtg_dot_v1_dot_env__pb2.SaveSnapshotResponse.FromString,
+                _registered_method=True)
+        self.RestoreSnapshot = channel.unary_unary(
+                '/pmtg.v1.EnvService/RestoreSnapshot',
+                request_serializer=pmtg_dot_v1_dot_env__pb2.RestoreSnapshotRequest.SerializeToString,
+                response_deserializer=pmtg_dot_v1_dot_env__pb2.RestoreSnapshotResponse.FromString,
+                _registered_method=True)
 
 
 class EnvServiceServicer:
@@ -167,6 +177,25 @@ class EnvServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def SaveSnapshot(self, request, context):
+        """Returns one env copy's full state as bytes (physics, TG phase, random
+        stream, push schedule, latency buffers, step counter, config and episode
+        config) with a state hash (protocol 1.2). The session is not changed.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def RestoreSnapshot(self, request, context):
+        """Creates a one-copy session in the state a snapshot holds; stepping it
+        continues exactly as the original would have. A snapshot that is
+        truncated, corrupted, from another env or from another server version is
+        INVALID_ARGUMENT saying which (protocol 1.2).
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_EnvServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -214,6 +243,16 @@ def add_EnvServiceServicer_to_server(servicer, server):
                     servicer.RunEpisodes,
                     request_deserializer=pmtg_dot_v1_dot_env__pb2.RunEpisodesRequest.FromString,
                     response_serializer=pmtg_dot_v1_dot_env__pb2.EpisodeResult.SerializeToString,
+            ),
+            'SaveSnapshot': grpc.unary_unary_rpc_method_handler(
+                    servicer.SaveSnapshot,
+                    request_deserializer=pmtg_dot_v1_dot_env__pb2.SaveSnapshotRequest.FromString,
+                    response_serializer=pmtg_dot_v1_dot_env__pb2.SaveSnapshotResponse.SerializeToString,
+            ),
+            'RestoreSnapshot': grpc.unary_unary_rpc_method_handler(
+                    servicer.RestoreSnapshot,
+                    request_deserializer=pmtg_dot_v1_dot_env__pb2.RestoreSnapshotRequest.FromString,
+                    response_serializer=pmtg_dot_v1_dot_env__pb2.RestoreSnapshotResponse.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -460,6 +499,60 @@ class EnvService:
             '/pmtg.v1.EnvService/RunEpisodes',
             pmtg_dot_v1_dot_env__pb2.RunEpisodesRequest.SerializeToString,
             pmtg_dot_v1_dot_env__pb2.EpisodeResult.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def SaveSnapshot(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/pmtg.v1.EnvService/SaveSnapshot',
+            pmtg_dot_v1_dot_env__pb2.SaveSnapshotRequest.SerializeToString,
+            pmtg_dot_v1_dot_env__pb2.SaveSnapshotResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def RestoreSnapshot(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/pmtg.v1.EnvService/RestoreSnapshot',
+            pmtg_dot_v1_dot_env__pb2.RestoreSnapshotRequest.SerializeToString,
+            pmtg_dot_v1_dot_env__pb2.RestoreSnapshotResponse.FromString,
             options,
             channel_credentials,
             insecure,
