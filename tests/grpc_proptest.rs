@@ -68,6 +68,11 @@ enum Call {
     Step(u8, String, Vec<u8>),
     Reset(u8, String, Option<u64>, Vec<u64>, Vec<u8>, Vec<proto::EpisodeConfig>),
     Close(u8, String),
+    /// `(which session, id, env_index)`.
+    Snapshot(u8, String, u32),
+    /// Snapshot bytes: random, or the target's snapshot with a byte flipped at
+    /// `(position, bit)` (`None`: unflipped).
+    Restore(Vec<u8>, Option<(usize, u8)>),
 }
 
 fn floats_as_bytes() -> impl Strategy<Value = Vec<u8>> {
@@ -134,7 +139,11 @@ fn call() -> impl Strategy<Value = Call> {
                     .collect();
                 Call::Reset(w, id, s, ss, m, cfgs)
             }),
-        (which, ".{0,40}").prop_map(|(w, id)| Call::Close(w, id)),
+        (which.clone(), ".{0,40}").prop_map(|(w, id)| Call::Close(w, id)),
+        (which, ".{0,40}", prop_oneof![Just(0u32), Just(1), Just(2), any::<u32>()])
+            .prop_map(|(w, id, i)| Call::Snapshot(w, id, i)),
+        (prop::collection::vec(any::<u8>(), 0..64), prop::option::of((any::<usize>(), 0u8..8)))
+            .prop_map(|(b, f)| Call::Restore(b, f)),
     ]
 }
 
@@ -233,6 +242,33 @@ fn any_request_gets_ok_or_a_precise_client_error_and_harms_no_other_session() {
                             let session_id = id_for(wh, target_id, id);
                             let req = proto::ResetRequest { session_id, seed, seeds, reset_mask, episode_configs };
                             check(raw.reset(req).await.map(|_| ()))?;
+                        }
+                        Call::Snapshot(wh, id, env_index) => {
+                            let session_id = id_for(wh, target_id, id);
+                            let r = raw.save_snapshot(proto::SaveSnapshotRequest { session_id, env_index }).await;
+                            check(r.map(|_| ()))?;
+                        }
+                        Call::Restore(random, flip) => {
+                            // The target's real snapshot, bit-flipped, or random bytes.
+                            let mut snapshot = random;
+                            if let Some((at, bit)) = flip {
+                                // The target may not be reset yet: then random bytes it is.
+                                let req = proto::SaveSnapshotRequest { session_id: target_id.clone(), env_index: 0 };
+                                if let Ok(r) = raw.save_snapshot(req).await {
+                                    snapshot = r.into_inner().snapshot;
+                                    let i = at % snapshot.len();
+                                    snapshot[i] ^= 1 << bit;
+                                }
+                            }
+                            let r = raw
+                                .restore_snapshot(proto::RestoreSnapshotRequest { snapshot, ..Default::default() })
+                                .await;
+                            if let Ok(ok) = &r {
+                                let id =
+                                    ok.get_ref().session.as_ref().map(|s| s.session_id.clone()).unwrap_or_default();
+                                raw.close_session(proto::CloseSessionRequest { session_id: id }).await.unwrap();
+                            }
+                            check(r.map(|_| ()))?;
                         }
                         Call::Close(wh, id) => {
                             // Never close the shared target: that would only test NOT_FOUND from then on.

@@ -59,6 +59,14 @@ impl Channel {
             "DescribeEnv" => {
                 client.describe_env(decode::<proto::DescribeEnvRequest>(req)?).await?.into_inner().encode_to_vec()
             }
+            "SaveSnapshot" => {
+                client.save_snapshot(decode::<proto::SaveSnapshotRequest>(req)?).await?.into_inner().encode_to_vec()
+            }
+            "RestoreSnapshot" => client
+                .restore_snapshot(decode::<proto::RestoreSnapshotRequest>(req)?)
+                .await?
+                .into_inner()
+                .encode_to_vec(),
             other => return Err(Status::unimplemented(format!("method {other:?} is not a pmtg.v1 unary call"))),
         })
     }
@@ -175,7 +183,7 @@ impl Channel {
         let result: CallResult = py.detach(|| {
             rt.block_on(async {
                 match method {
-                    "GetServerInfo" | "ListEnvs" | "DescribeEnv" => {
+                    "GetServerInfo" | "ListEnvs" | "DescribeEnv" | "SaveSnapshot" | "RestoreSnapshot" => {
                         tokio::time::timeout(deadline, Self::unary(client, method, request)).await.unwrap_or_else(
                             |_| Err(Status::deadline_exceeded(format!("{method} exceeded {timeout} s"))),
                         )

@@ -243,6 +243,16 @@ class Session:
             final_infos=_f32(r.final_infos, n, ik) if r.final_infos else None,
         )
 
+    def snapshot(self, env_index: int = 0) -> tuple[bytes, str]:
+        """Copy `env_index`'s full state as bytes, and its state hash (`SaveSnapshot`).
+        `Connection.restore_snapshot(bytes)` makes a session that continues from it."""
+        self._check_open("snapshot")
+        if isinstance(env_index, bool) or not isinstance(env_index, (int, np.integer)) \
+                or not 0 <= env_index < self.num_envs:
+            raise errors.InvalidArgumentError(f"env_index: {env_index!r} is not a copy index in [0, {self.num_envs})")
+        r = self._conn.call("SaveSnapshot", pb.SaveSnapshotRequest(session_id=self.id, env_index=int(env_index)))
+        return r.snapshot, r.state_hash
+
     def close(self) -> None:
         """Closes the session; a second close, or a server already gone, is not an error."""
         if self.closed:
@@ -262,6 +272,8 @@ _RESPONSES = {
     "Reset": pb.ResetResponse,
     "Step": pb.StepResponse,
     "CloseSession": pb.CloseSessionResponse,
+    "SaveSnapshot": pb.SaveSnapshotResponse,
+    "RestoreSnapshot": pb.RestoreSnapshotResponse,
 }
 
 
@@ -453,6 +465,18 @@ class Connection:
         for k, v in (config or {}).items():
             req.config[k].CopyFrom(_config_value(k, v))
         return Session(self, self.call("CreateSession", req))
+
+    def restore_snapshot(self, snapshot: bytes) -> tuple[Session, np.ndarray, np.ndarray, str]:
+        """A one-copy session in the state of `snapshot` (from `Session.snapshot`),
+        its current observation [1, obs_dim] and info [1, info_dim], and the
+        state hash. Bad bytes raise InvalidArgumentError saying what is wrong."""
+        if not isinstance(snapshot, (bytes, bytearray, memoryview)):
+            raise errors.InvalidArgumentError(f"snapshot: expected bytes, got {type(snapshot).__name__}")
+        r = self.call("RestoreSnapshot", pb.RestoreSnapshotRequest(
+            snapshot=bytes(snapshot), client_protocol_version=PROTOCOL_VERSION))
+        s = Session(self, r.session)
+        dims = s.spec.observation.dim, len(s.spec.info_keys)
+        return s, _f32(r.observations, 1, dims[0]), _f32(r.infos, 1, dims[1]), r.state_hash
 
     def close(self) -> None:
         """Closes the channel (idempotent)."""

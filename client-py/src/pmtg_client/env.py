@@ -182,6 +182,29 @@ class PmtgEnv(_Remote, gym.Env):
         return (r.observations[0], float(r.rewards[0]), bool(r.terminated[0]), bool(r.truncated[0]),
                 self._info(r.infos[0]))
 
+    def save_snapshot(self) -> bytes:
+        """The env's full state (physics, TG, random streams, pushes, counters)
+        as bytes; `load_snapshot` returns to it, bit for bit."""
+        self._check_open("env.save_snapshot()")
+        return self._session.snapshot(0)[0]
+
+    def load_snapshot(self, snapshot: bytes):
+        """Continues from `snapshot` (from `save_snapshot` of an env of the same
+        kind, on any server of this version): returns its observation and info,
+        as `reset` does. The env's spec and config become the snapshot's."""
+        self._check_open("env.load_snapshot()")
+        session, obs, infos, _ = self._conn.restore_snapshot(snapshot)
+        if session.spec.observation.dim != self.pmtg_spec.observation.dim or \
+                session.spec.action.dim != self.pmtg_spec.action.dim:
+            session.close()
+            raise errors.InvalidArgumentError(
+                "snapshot: its env's observation or action shape differs from this env's; load it into an env made "
+                "like the one that saved it")
+        self._session.close()
+        self._session = session
+        self.config = session.config
+        return obs[0], self._info(infos[0])
+
     def close(self) -> None:
         self._close_remote()
         super().close()
