@@ -249,6 +249,7 @@ fn trace(c: &Config, seed: u64, random_actions: Option<u64>, scale: f64) -> Resu
         row.insert("targets".into(), json!(targets));
         row.insert("motor_angles".into(), json!(env.robot().motor_angles()));
         row.insert("feet".into(), json!(env.robot().foot_positions()));
+        row.insert("ground_forces".into(), json!(env.robot().ground_normal_forces()));
         row.insert("self_contacts".into(), json!(env.robot().self_contacts()));
         row.insert("knees".into(), json!(env.robot().knee_positions()));
         for n in names {

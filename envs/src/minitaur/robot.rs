@@ -543,6 +543,28 @@ impl Robot {
         })
     }
 
+    /// Per leg (leg order), the normal force (N) of its lower links' contacts
+    /// with the ground in the last physics step, for diagnostics.
+    pub fn ground_normal_forces(&self) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        let lower = |h: Option<RigidBodyHandle>| h.and_then(|h| self.lowers.iter().position(|&l| l == h));
+        for pair in self.world.narrow_phase.contact_pairs() {
+            let (Some(c1), Some(c2)) =
+                (self.world.colliders.get(pair.collider1), self.world.colliders.get(pair.collider2))
+            else {
+                continue;
+            };
+            let robot = |c: &Collider| c.parent().is_some_and(|h| self.handles().any(|r| r == h));
+            let link = match (lower(c1.parent()), lower(c2.parent())) {
+                (Some(i), None) if !robot(c2) => i,
+                (None, Some(i)) if !robot(c1) => i,
+                _ => continue,
+            };
+            out[link / 2] += f64::from(pair.total_impulse_magnitude()) / self.config.physics_dt;
+        }
+        out
+    }
+
     /// Total normal force (N) of the contacts between robot links in the last
     /// physics step (0 without self-collision).
     pub fn self_contact_force(&self) -> f64 {
