@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import math
 import threading
-import time
 import traceback
 from concurrent import futures
 
@@ -30,6 +29,7 @@ from dm_env_rpc.v1 import dm_env_adaptor, dm_env_rpc_pb2, dm_env_rpc_pb2_grpc, t
 from google.rpc import status_pb2
 
 import pmtg_client
+from bench_client import measure  # the same timed loop as bench_client.py (this folder)
 
 TAU = 2 * math.pi
 
@@ -100,19 +100,6 @@ class Service(dm_env_rpc_pb2_grpc.EnvironmentServicer):
             except Exception as e:  # report, as dm_env_rpc servers do
                 response.error.CopyFrom(status_pb2.Status(code=13, message=traceback.format_exc()))
             yield response
-
-
-def measure(step, actions, n):
-    for a in actions[:200]:
-        step(a)
-    lat = np.empty(n)
-    t0 = time.perf_counter()
-    for k in range(n):
-        t = time.perf_counter()
-        step(actions[k % len(actions)])
-        lat[k] = time.perf_counter() - t
-    total = time.perf_counter() - t0
-    return n / total, np.percentile(lat, 50) * 1e6, np.percentile(lat, 99) * 1e6
 
 
 def main() -> None:
