@@ -73,6 +73,23 @@ pub enum EnvError {
     #[error("snapshot: {reason}")]
     Snapshot { reason: String },
 
+    /// An evaluation suite the server does not run.
+    #[error("suite: unknown evaluation suite {id:?}; this server runs: {known:?}")]
+    UnknownSuite { id: String, known: Vec<String> },
+
+    /// An action sent to an evaluation whose episodes have all ended.
+    #[error(
+        "evaluation {evaluation}: suite {suite} has finished all {episodes} episodes, so no episode is running; its report came with the last step (start a new evaluation to run the suite again)"
+    )]
+    EvaluationFinished { evaluation: String, suite: String, episodes: usize },
+
+    /// A report asked for (or a second evaluation started on the same
+    /// stream) while an evaluation is still running.
+    #[error(
+        "evaluation {evaluation}: suite {suite} is still running (episode {episode} of {episodes}, counting from 0)"
+    )]
+    EvaluationRunning { evaluation: String, suite: String, episode: usize, episodes: usize },
+
     /// A bug: an env step panicked or an invariant broke. The session is closed.
     #[error("internal error in session {session}: {message}")]
     Internal { session: String, message: String },

@@ -6,6 +6,7 @@
 //!   environments (the environments themselves are the `pmtg-envs` crate).
 //! * [`session`]: batched sessions with seeding and Gymnasium-style autoreset.
 //! * [`snapshot`]: the checksummed byte format of one env copy's state.
+//! * [`eval`]: evaluation suites, run by the server, and their signed reports.
 //! * [`contract`]: the generic contract every environment must pass.
 //! * [`policy`]: the linear and MLP policies ARS trains and the server can run;
 //!   [`stats`]: the running observation statistics of their normaliser.
@@ -17,6 +18,7 @@ pub mod config;
 pub mod contract;
 pub mod env;
 pub mod error;
+pub mod eval;
 pub mod pmtg;
 pub mod policy;
 pub mod rng;

@@ -4,6 +4,7 @@
 //! * [`minitaur`]: the Minitaur quadruped in rapier3d and its speed-tracking
 //!   locomotion task (section 4).
 //! * [`catalog`]: both, as the server hosts them.
+//! * [`suites`]: the evaluation suites the server runs (`envs/suites.toml`).
 //!
 //! The dependency points one way: this crate implements `pmtg_core::EnvKind`;
 //! the core never names an environment.
@@ -14,6 +15,7 @@ use pmtg_core::Catalog;
 
 pub mod figure_eight;
 pub mod minitaur;
+pub mod suites;
 
 /// Every environment pmtg ships.
 pub fn catalog() -> Catalog {

@@ -302,11 +302,80 @@ impl Client {
         Ok((session, current, r.state_hash))
     }
 
+    /// The evaluation suites the server runs (`ListSuites`).
+    pub async fn list_suites(&self) -> Result<Vec<proto::SuiteInfo>, Status> {
+        Ok(self.inner.clone().list_suites(proto::ListSuitesRequest {}).await?.into_inner().suites)
+    }
+
+    /// Starts a run of suite `suite` (`StartEvaluation`); `client` names this
+    /// client in the report.
+    pub async fn start_evaluation(&self, suite: &str, client: &str) -> Result<RemoteEvaluation, Status> {
+        let mut inner = self.inner.clone();
+        let req = proto::StartEvaluationRequest {
+            suite: suite.to_owned(),
+            client: client.to_owned(),
+            client_protocol_version: PROTOCOL_VERSION.to_owned(),
+        };
+        let r = inner.start_evaluation(req).await?.into_inner();
+        let spec = r.spec.as_ref().and_then(spec_from_proto).ok_or_else(|| Status::data_loss("evaluation: no spec"))?;
+        let observation = floats(&r.observation, "observation")?;
+        let suite = r.suite.ok_or_else(|| Status::data_loss("evaluation: no suite"))?;
+        Ok(RemoteEvaluation { inner, id: r.evaluation_id, suite, spec, observation })
+    }
+
+    /// Runs suite `suite` to its end with `policy(observation, action)` and
+    /// returns the report's JSON text (exactly as the server wrote it, so its
+    /// digest verifies). `progress(ended episode)` is called after each episode.
+    pub async fn evaluate(
+        &self,
+        suite: &str,
+        client: &str,
+        mut policy: impl FnMut(&[f32], &mut [f32]),
+        mut progress: impl FnMut(&proto::EpisodeMetrics),
+    ) -> Result<String, Status> {
+        let mut e = self.start_evaluation(suite, client).await?;
+        let mut action = vec![0.0f32; e.spec.action.dim()];
+        let mut obs = e.observation.clone();
+        loop {
+            policy(&obs, &mut action);
+            let r = e.step(&action).await?;
+            if let Some(m) = &r.ended {
+                progress(m);
+            }
+            if r.finished {
+                return Ok(r.report_json);
+            }
+            obs = floats(&r.observation, "observation")?;
+        }
+    }
+
     /// Opens a Session stream.
     pub async fn stream(&self) -> Result<StreamSession, Status> {
         let (tx, rx) = mpsc::channel(16);
         let responses = self.inner.clone().session(ReceiverStream::new(rx)).await?.into_inner();
         Ok(StreamSession { tx, responses })
+    }
+}
+
+/// A running evaluation driven by unary calls.
+#[derive(Debug)]
+pub struct RemoteEvaluation {
+    inner: RawClient,
+    /// The evaluation id.
+    pub id: String,
+    /// The suite.
+    pub suite: proto::SuiteInfo,
+    /// The env's spec under the suite's config.
+    pub spec: EnvSpec,
+    /// The first observation.
+    pub observation: Vec<f32>,
+}
+
+impl RemoteEvaluation {
+    /// One step (`EvaluationStep`).
+    pub async fn step(&mut self, action: &[f32]) -> Result<proto::EvaluationStepResponse, Status> {
+        let req = proto::EvaluationStepRequest { evaluation_id: self.id.clone(), action: encode_f32(action) };
+        Ok(self.inner.evaluation_step(req).await?.into_inner())
     }
 }
 

@@ -376,6 +376,36 @@ pub fn stats_from_result(r: &proto::EpisodeResult) -> RunningStats {
     RunningStats { count: r.obs_count as f64, mean: r.obs_mean.clone(), m2: r.obs_m2.clone() }
 }
 
+/// A suite as `pmtg.v1.SuiteInfo` (its seeds stay on the server).
+pub fn suite_to_proto(s: &pmtg_core::eval::SuiteDef) -> proto::SuiteInfo {
+    proto::SuiteInfo {
+        id: s.id(),
+        name: s.name.clone(),
+        version: s.version,
+        description: s.description.clone(),
+        env_id: s.env_id.clone(),
+        config: config_to_proto(&s.config),
+        episodes: s.seeds.len() as u32,
+        metrics: s.metrics.iter().map(|m| m.name().to_owned()).collect(),
+        speed_error_bar: s.speed_error_bar,
+    }
+}
+
+/// A finished evaluation episode as `pmtg.v1.EpisodeMetrics`.
+pub fn episode_metrics_to_proto(e: &pmtg_core::eval::EpisodeReport) -> proto::EpisodeMetrics {
+    proto::EpisodeMetrics {
+        index: e.index as u32,
+        seed: e.seed,
+        episode_return: e.ret,
+        steps: e.steps as u32,
+        fell: e.fell,
+        mean_speed_error: e.mean_speed_error,
+        distance: e.distance,
+        mean_target_distance: e.mean_target_distance,
+        success: e.success,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

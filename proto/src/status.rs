@@ -9,7 +9,7 @@ use tonic::Code;
 /// The status code a refused call carries for `e`.
 pub fn code_of(e: &EnvError) -> Code {
     match e {
-        EnvError::UnknownEnv { .. } => Code::NotFound,
+        EnvError::UnknownEnv { .. } | EnvError::UnknownSuite { .. } => Code::NotFound,
         EnvError::UnknownConfigKey { .. }
         | EnvError::ConfigType { .. }
         | EnvError::ConfigRange { .. }
@@ -21,7 +21,10 @@ pub fn code_of(e: &EnvError) -> Code {
         | EnvError::ActionShape { .. }
         | EnvError::NonFiniteAction { .. }
         | EnvError::ActionOutOfBounds { .. } => Code::InvalidArgument,
-        EnvError::NotReset { .. } | EnvError::EpisodeEnded { .. } => Code::FailedPrecondition,
+        EnvError::NotReset { .. }
+        | EnvError::EpisodeEnded { .. }
+        | EnvError::EvaluationFinished { .. }
+        | EnvError::EvaluationRunning { .. } => Code::FailedPrecondition,
         EnvError::Internal { .. } => Code::Internal,
         EnvError::EpisodeConfig { source, .. } => code_of(source),
     }

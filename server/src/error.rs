@@ -26,6 +26,10 @@ pub enum ServerError {
     #[error("session_id: no open session {id:?} (unknown, closed or reaped after idling)")]
     SessionNotFound { id: String },
 
+    /// The evaluation id is unknown or the evaluation was dropped.
+    #[error("evaluation_id: no evaluation {id:?} (unknown, dropped with its stream, or reaped after idling)")]
+    EvaluationNotFound { id: String },
+
     /// The server's session limit is reached.
     #[error("sessions: the server holds {open} open sessions, the limit is max_sessions = {limit}")]
     TooManySessions { open: usize, limit: usize },
@@ -63,7 +67,7 @@ impl From<ServerError> for Status {
     fn from(e: ServerError) -> Self {
         let code = match &e {
             ServerError::Env(env) => pmtg_proto::status::code_of(env),
-            ServerError::SessionNotFound { .. } => Code::NotFound,
+            ServerError::SessionNotFound { .. } | ServerError::EvaluationNotFound { .. } => Code::NotFound,
             ServerError::TooManyEnvs { .. } => Code::InvalidArgument,
             ServerError::ProtocolMismatch { .. } | ServerError::StateUnknown { .. } => Code::FailedPrecondition,
             ServerError::CallTimeout { .. } => Code::DeadlineExceeded,

@@ -6,6 +6,7 @@
 //! `pmtg-proto` crate, which clients link instead of this one.
 
 mod error;
+mod evaluations;
 mod registry;
 pub mod security;
 mod service;
@@ -36,11 +37,23 @@ pub struct ServerConfig {
     pub auth_token: Option<String>,
     /// Serve TLS with this certificate and key; `None`: plaintext HTTP/2.
     pub tls: Option<security::TlsIdentity>,
+    /// The evaluation suites to run (default: `envs/suites.toml`'s).
+    pub suites: pmtg_core::eval::Suites,
+    /// Key of the evaluation reports' HMAC-SHA-256 digest; `None`: plain
+    /// SHA-256 (detects edits, but anyone can recompute it).
+    pub report_key: Option<Vec<u8>>,
 }
 
 impl Default for ServerConfig {
     fn default() -> Self {
-        Self { limits: Limits::default(), catalog: pmtg_envs::catalog(), auth_token: None, tls: None }
+        Self {
+            limits: Limits::default(),
+            catalog: pmtg_envs::catalog(),
+            auth_token: None,
+            tls: None,
+            suites: pmtg_envs::suites::suites(),
+            report_key: None,
+        }
     }
 }
 
@@ -164,7 +177,7 @@ pub async fn run(
     if let Some(t) = &config.auth_token {
         security::validate_token(t)?;
     }
-    let registry = Arc::new(Registry::new(config.catalog, config.limits));
+    let registry = Arc::new(Registry::new(config.catalog, config.limits).with_suites(config.suites, config.report_key));
     let limits = registry.limits();
     let reaper = registry.clone().spawn_reaper();
 

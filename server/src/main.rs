@@ -45,6 +45,10 @@ struct Args {
     /// pass the token itself on the command line). Health checks stay open.
     #[arg(long, value_name = "PATH")]
     auth_token_file: Option<PathBuf>,
+    /// Sign evaluation reports with HMAC-SHA-256 under the key in this file
+    /// (its bytes, at least 16); without it reports carry a plain SHA-256.
+    #[arg(long, value_name = "PATH")]
+    report_key_file: Option<PathBuf>,
     /// Serve TLS with this PEM certificate chain (needs --tls-key).
     #[arg(long, value_name = "PATH", requires = "tls_key")]
     tls_cert: Option<PathBuf>,
@@ -105,6 +109,19 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         return Err(format!("--max-message-bytes: {} is below the minimum of 1024", args.max_message_bytes).into());
     }
     let token = auth_token(&args)?;
+    let report_key = match &args.report_key_file {
+        Some(p) => {
+            let key = std::fs::read(p).map_err(|e| format!("--report-key-file {}: {e}", p.display()))?;
+            if key.len() < 16 {
+                let n = key.len();
+                return Err(
+                    format!("--report-key-file {}: {n} bytes; a report key needs at least 16", p.display()).into()
+                );
+            }
+            Some(key)
+        }
+        None => None,
+    };
     let tls = match (&args.tls_cert, &args.tls_key) {
         (Some(c), Some(k)) => Some(TlsIdentity { cert_pem: read(c, "--tls-cert")?, key_pem: read(k, "--tls-key")? }),
         _ => None,
@@ -145,6 +162,7 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         },
         auth_token: token,
         tls,
+        report_key,
         ..ServerConfig::default()
     };
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();

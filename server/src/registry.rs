@@ -127,11 +127,19 @@ pub struct Registry {
     /// RunEpisodes episodes running now.
     running_episodes: std::sync::atomic::AtomicUsize,
     shutdown: tokio::sync::watch::Sender<bool>,
+    /// The evaluation suites and their running evaluations.
+    evals: crate::evaluations::Evaluations,
 }
 
 impl Registry {
     /// An empty table.
     pub fn new(catalog: Catalog, limits: Limits) -> Self {
+        let evals = crate::evaluations::Evaluations::new(
+            pmtg_core::eval::Suites::default(),
+            catalog.clone(),
+            None,
+            limits.idle_timeout,
+        );
         Self {
             catalog,
             limits,
@@ -139,7 +147,20 @@ impl Registry {
             shutting_down: AtomicBool::new(false),
             running_episodes: std::sync::atomic::AtomicUsize::new(0),
             shutdown: tokio::sync::watch::channel(false).0,
+            evals,
         }
+    }
+
+    /// The same table running `suites`, whose reports are signed with `key`
+    /// (HMAC-SHA-256; none: plain SHA-256 digests).
+    pub fn with_suites(mut self, suites: pmtg_core::eval::Suites, key: Option<Vec<u8>>) -> Self {
+        self.evals = crate::evaluations::Evaluations::new(suites, self.catalog.clone(), key, self.limits.idle_timeout);
+        self
+    }
+
+    /// The evaluations.
+    pub(crate) fn evaluations(&self) -> &crate::evaluations::Evaluations {
+        &self.evals
     }
 
     fn table(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<Entry>>> {
@@ -192,9 +213,10 @@ impl Registry {
         let _ = rx.wait_for(|&down| down).await;
     }
 
-    /// Drops every session.
+    /// Drops every session and evaluation.
     pub fn close_all(&self) {
         self.table().clear();
+        self.evals.clear();
     }
 
     /// Builds and registers a session (the env construction runs on the blocking pool).
@@ -276,8 +298,10 @@ impl Registry {
         Ok((id, session))
     }
 
-    fn check_capacity(&self) -> Result<(), ServerError> {
-        let open = self.len();
+    /// Refuses a new session or evaluation at the session limit (running
+    /// evaluations count as sessions).
+    pub(crate) fn check_capacity(&self) -> Result<(), ServerError> {
+        let open = self.len() + self.evals.running();
         if open >= self.limits.max_sessions {
             return Err(ServerError::TooManySessions { open, limit: self.limits.max_sessions });
         }
@@ -372,6 +396,10 @@ impl Registry {
 
     /// Closes sessions idle for longer than the timeout; returns how many.
     pub fn reap_idle(&self) -> usize {
+        self.evals.reap_idle() + self.reap_idle_sessions()
+    }
+
+    fn reap_idle_sessions(&self) -> usize {
         let timeout = self.limits.idle_timeout;
         let mut table = self.table();
         let before = table.len();

@@ -14,8 +14,9 @@ use pmtg_core::EnvError;
 use pmtg_core::policy::Policy;
 use pmtg_core::rollout::{RolloutStop, run_policy_episode};
 use pmtg_proto::codec::{
-    autoreset_to_proto, config_to_proto, decode_actions, decode_create, decode_reset, encode_f32, episode_to_proto,
-    key_to_proto, overrides_from_proto, policy_from_proto, spec_to_proto,
+    autoreset_to_proto, config_to_proto, decode_actions, decode_create, decode_reset, encode_f32,
+    episode_metrics_to_proto, episode_to_proto, key_to_proto, overrides_from_proto, policy_from_proto, spec_to_proto,
+    suite_to_proto,
 };
 use pmtg_proto::proto::{self, env_service_server::EnvService};
 
@@ -215,13 +216,59 @@ impl EnvServiceImpl {
         Ok(ReceiverStream::new(rx))
     }
 
+    fn do_list_suites(&self) -> proto::ListSuitesResponse {
+        let suites = self.registry.evaluations().suites().all().iter().map(|s| suite_to_proto(s)).collect();
+        proto::ListSuitesResponse { suites }
+    }
+
+    async fn do_start_evaluation(
+        &self,
+        req: proto::StartEvaluationRequest,
+    ) -> Result<proto::StartEvaluationResponse, ServerError> {
+        check_protocol(&req.client_protocol_version)?;
+        if self.registry.is_shutting_down() {
+            return Err(ServerError::ShuttingDown);
+        }
+        let registry = &self.registry;
+        let started = registry.evaluations().start(&req.suite, &req.client, |_| registry.check_capacity()).await?;
+        Ok(proto::StartEvaluationResponse {
+            evaluation_id: started.id,
+            suite: Some(suite_to_proto(&started.suite)),
+            spec: Some(spec_to_proto(&started.spec)),
+            observation: encode_f32(&started.observation),
+            protocol_version: PROTOCOL_VERSION.to_owned(),
+        })
+    }
+
+    async fn do_evaluation_step(
+        &self,
+        req: proto::EvaluationStepRequest,
+    ) -> Result<proto::EvaluationStepResponse, ServerError> {
+        let server = concat!("pmtg-server ", env!("CARGO_PKG_VERSION"));
+        let (step, report) =
+            self.registry.evaluations().step(&req.evaluation_id, req.action, server, PROTOCOL_VERSION).await?;
+        Ok(proto::EvaluationStepResponse {
+            observation: encode_f32(&step.observation),
+            reward: step.reward,
+            episode_index: step.episode_index as u32,
+            ended: step.ended.as_ref().map(episode_metrics_to_proto),
+            finished: step.finished,
+            report_json: report.unwrap_or_default(),
+        })
+    }
+
     fn do_close(&self, req: proto::CloseSessionRequest) -> Result<proto::CloseSessionResponse, ServerError> {
         self.registry.close(&req.session_id)?;
         Ok(proto::CloseSessionResponse {})
     }
 
     /// One request of a Session stream; sessions it creates are recorded in `owned`.
-    async fn stream_request(&self, req: proto::SessionRequest, owned: &mut Vec<String>) -> proto::SessionResponse {
+    async fn stream_request(
+        &self,
+        req: proto::SessionRequest,
+        owned: &mut Vec<String>,
+        evaluation: &mut Option<String>,
+    ) -> proto::SessionResponse {
         use proto::session_request::Request as Rq;
         use proto::session_response::Response as Rs;
         let result = match req.request {
@@ -235,9 +282,31 @@ impl EnvServiceImpl {
                 owned.retain(|id| *id != r.session_id);
                 self.do_close(r).map(Rs::Close)
             }
+            Some(Rq::StartEvaluation(r)) => {
+                let running = evaluation
+                    .as_deref()
+                    .and_then(|id| self.registry.evaluations().describe_running(id).map(|d| (id.to_owned(), d)));
+                match running {
+                    Some((id, (suite, episode, episodes))) => Err(ServerError::from(EnvError::EvaluationRunning {
+                        evaluation: format!(
+                            "{id} (this Session stream runs one evaluation at a time; open another stream for a second)"
+                        ),
+                        suite,
+                        episode,
+                        episodes,
+                    })),
+                    None => self.do_start_evaluation(r).await.map(|resp| {
+                        if let Some(old) = evaluation.replace(resp.evaluation_id.clone()) {
+                            self.registry.evaluations().drop_evaluation(&old);
+                        }
+                        Rs::StartEvaluation(resp)
+                    }),
+                }
+            }
+            Some(Rq::EvaluationStep(r)) => self.do_evaluation_step(r).await.map(Rs::EvaluationStep),
             None => Err(ServerError::from(EnvError::InvalidArgument {
                 field: "request".into(),
-                reason: "no request set (create, reset, step or close)".into(),
+                reason: "no request set (create, reset, step, close, start_evaluation or evaluation_step)".into(),
             })),
         };
         let response = result.unwrap_or_else(|e| {
@@ -337,6 +406,27 @@ impl EnvService for EnvServiceImpl {
         Ok(Response::new(self.do_restore_snapshot(request.into_inner()).await?))
     }
 
+    async fn list_suites(
+        &self,
+        _: Request<proto::ListSuitesRequest>,
+    ) -> Result<Response<proto::ListSuitesResponse>, Status> {
+        Ok(Response::new(self.do_list_suites()))
+    }
+
+    async fn start_evaluation(
+        &self,
+        request: Request<proto::StartEvaluationRequest>,
+    ) -> Result<Response<proto::StartEvaluationResponse>, Status> {
+        Ok(Response::new(self.do_start_evaluation(request.into_inner()).await?))
+    }
+
+    async fn evaluation_step(
+        &self,
+        request: Request<proto::EvaluationStepRequest>,
+    ) -> Result<Response<proto::EvaluationStepResponse>, Status> {
+        Ok(Response::new(self.do_evaluation_step(request.into_inner()).await?))
+    }
+
     type RunEpisodesStream = ReceiverStream<Result<proto::EpisodeResult, Status>>;
 
     async fn run_episodes(
@@ -357,6 +447,7 @@ impl EnvService for EnvServiceImpl {
         let this = self.clone();
         tokio::spawn(async move {
             let mut owned = Vec::new();
+            let mut evaluation = None;
             loop {
                 // Between requests only: an in-flight request always completes.
                 let next = tokio::select! {
@@ -369,7 +460,7 @@ impl EnvService for EnvServiceImpl {
                 };
                 match next {
                     Ok(Some(req)) => {
-                        let resp = this.stream_request(req, &mut owned).await;
+                        let resp = this.stream_request(req, &mut owned, &mut evaluation).await;
                         if tx.send(Ok(resp)).await.is_err() {
                             break;
                         }
@@ -384,6 +475,9 @@ impl EnvService for EnvServiceImpl {
             for id in owned {
                 // Already closed (or reaped) sessions are fine here.
                 let _ = this.registry.close(&id);
+            }
+            if let Some(id) = evaluation {
+                this.registry.evaluations().drop_evaluation(&id);
             }
         });
         Ok(Response::new(ReceiverStream::new(rx)))

@@ -62,6 +62,9 @@ impl Channel {
             "SaveSnapshot" => {
                 client.save_snapshot(decode::<proto::SaveSnapshotRequest>(req)?).await?.into_inner().encode_to_vec()
             }
+            "ListSuites" => {
+                client.list_suites(decode::<proto::ListSuitesRequest>(req)?).await?.into_inner().encode_to_vec()
+            }
             "RestoreSnapshot" => client
                 .restore_snapshot(decode::<proto::RestoreSnapshotRequest>(req)?)
                 .await?
@@ -78,6 +81,8 @@ impl Channel {
             "Reset" => Rq::Reset(decode(req)?),
             "Step" => Rq::Step(decode(req)?),
             "CloseSession" => Rq::Close(decode(req)?),
+            "StartEvaluation" => Rq::StartEvaluation(decode(req)?),
+            "EvaluationStep" => Rq::EvaluationStep(decode(req)?),
             other => return Err(Status::unimplemented(format!("method {other:?} is not a pmtg.v1 call"))),
         })
     }
@@ -117,6 +122,8 @@ impl Channel {
             Some(Rs::Reset(r)) => Ok(r.encode_to_vec()),
             Some(Rs::Step(r)) => Ok(r.encode_to_vec()),
             Some(Rs::Close(r)) => Ok(r.encode_to_vec()),
+            Some(Rs::StartEvaluation(r)) => Ok(r.encode_to_vec()),
+            Some(Rs::EvaluationStep(r)) => Ok(r.encode_to_vec()),
             Some(Rs::Error(e)) => Err(Ok(Status::new(Code::from(e.code), e.message))),
             None => Err(Err(Status::data_loss("empty session response"))),
         }
@@ -183,11 +190,10 @@ impl Channel {
         let result: CallResult = py.detach(|| {
             rt.block_on(async {
                 match method {
-                    "GetServerInfo" | "ListEnvs" | "DescribeEnv" | "SaveSnapshot" | "RestoreSnapshot" => {
-                        tokio::time::timeout(deadline, Self::unary(client, method, request)).await.unwrap_or_else(
-                            |_| Err(Status::deadline_exceeded(format!("{method} exceeded {timeout} s"))),
-                        )
-                    }
+                    "GetServerInfo" | "ListEnvs" | "DescribeEnv" | "SaveSnapshot" | "RestoreSnapshot"
+                    | "ListSuites" => tokio::time::timeout(deadline, Self::unary(client, method, request))
+                        .await
+                        .unwrap_or_else(|_| Err(Status::deadline_exceeded(format!("{method} exceeded {timeout} s")))),
                     _ => {
                         let req = Self::session_request(method, request)?;
                         match tokio::time::timeout(deadline, Self::on_stream(client, stream, target, req)).await {
