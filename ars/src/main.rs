@@ -17,8 +17,23 @@ struct Cli {
 enum Cmd {
     /// Train a policy (in-process unless --target is given).
     Train(TrainArgs),
-    /// Run a saved policy for one episode and write its summary and trace.
+    /// Run a saved policy for one episode and write its summary and trace;
+    /// with --suite, run an evaluation suite and write its report.
     Eval(EvalArgs),
+    /// List the evaluation suites (a server's with --target, else this build's).
+    Suites {
+        /// A pmtg-server to ask.
+        #[arg(long)]
+        target: Option<String>,
+    },
+    /// Check an evaluation report's digest.
+    VerifyReport {
+        /// The report JSON, as the server wrote it.
+        report: std::path::PathBuf,
+        /// The server's --report-key-file, for an HMAC digest.
+        #[arg(long)]
+        key_file: Option<std::path::PathBuf>,
+    },
     /// Draw learning curves (median and min-max band per series) as PNG.
     Plot(PlotArgs),
     /// Optimise the Minitaur TG open loop (no policy) for forward progress
@@ -30,6 +45,8 @@ fn main() -> std::process::ExitCode {
     let result = match Cli::parse().cmd {
         Cmd::Train(a) => commands::train::run(a),
         Cmd::Eval(a) => commands::eval::run(a),
+        Cmd::Suites { target } => commands::suite::list(target.as_deref()),
+        Cmd::VerifyReport { report, key_file } => commands::suite::verify(&report, key_file.as_deref()),
         Cmd::OptimizeTg(a) => commands::optimize_tg::run(a),
         Cmd::Plot(a) => commands::plot(a),
     };

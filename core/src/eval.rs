@@ -488,8 +488,10 @@ impl Evaluation {
     }
 }
 
-/// The mean of each numeric metric over the episodes, the fall count, and
-/// the success rate where there is a bar.
+/// The mean of each numeric metric over the episodes (`mean_return`,
+/// `mean_steps`, `mean_distance`, `mean_speed_error`,
+/// `mean_target_distance`), the fall count (`falls`), and `successes` and
+/// `success_rate` where there is a bar.
 fn summary(done: &[EpisodeReport], metrics: &[Metric], bar: bool) -> Json {
     let mut m = serde_json::Map::new();
     let n = done.len().max(1) as f64;
@@ -506,7 +508,10 @@ fn summary(done: &[EpisodeReport], metrics: &[Metric], bar: bool) -> Json {
             Metric::Distance => done.iter().filter_map(|e| e.distance).sum::<f64>() / n,
             Metric::MeanTargetDistance => done.iter().filter_map(|e| e.mean_target_distance).sum::<f64>() / n,
         };
-        m.insert(format!("mean_{}", metric.name()), json!(v));
+        // Per-episode means keep their name (the mean over episodes of a mean).
+        let name = metric.name();
+        let key = if name.starts_with("mean_") { name.to_owned() } else { format!("mean_{name}") };
+        m.insert(key, json!(v));
     }
     if bar {
         let ok = done.iter().filter(|e| e.success == Some(true)).count();

@@ -12,9 +12,17 @@ use pmtg_core::config::parse_overrides;
 
 #[derive(Debug, clap::Args)]
 pub struct EvalArgs {
-    /// The policy JSON.
+    /// The policy JSON; with --suite also `zero` (the middle of the action
+    /// bounds) or `random:SEED` (uniform in the bounds).
     #[arg(long)]
     pub policy: PathBuf,
+    /// Run this evaluation suite (e.g. `minitaur-walk-v1`; `pmtg-ars suites`
+    /// lists them) instead of one episode, and write its report.
+    #[arg(long)]
+    pub suite: Option<String>,
+    /// With --suite: the report file (default `OUT/SUITE.report.json`).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
     /// Episode seed.
     #[arg(long, default_value_t = Hyper::default().eval_seed)]
     pub seed: u64,
@@ -41,6 +49,11 @@ pub struct EvalArgs {
 
 /// Runs the episode and writes its files into `a.out`.
 pub fn run(a: EvalArgs) -> Result<(), String> {
+    if let Some(suite) = &a.suite {
+        let policy = super::suite::SuitePolicy::parse(&a.policy.to_string_lossy())?;
+        let report = a.report.clone().unwrap_or_else(|| a.out.join(format!("{suite}.report.json")));
+        return super::suite::run(suite, &policy, a.target.as_deref(), &report);
+    }
     let p = PolicyFile::load(&a.policy)?;
     let mut overrides = overrides_of(&p.config);
     if let Some(on) = a.pushes {

@@ -3,6 +3,7 @@
 //!
 //! * [`train`]: ARS training with progress output, resumable.
 //! * [`eval`]: one episode of a saved policy: summary, trace and figures.
+//! * [`suite`]: a policy on one of the server's evaluation suites; report checks.
 //! * [`optimize_tg`]: the open-loop TG search, writing a `tg.toml`.
 //! * [`plot`]: learning curves of several runs.
 
@@ -15,6 +16,7 @@ use pmtg_core::{Overrides, Value};
 
 pub mod eval;
 pub mod optimize_tg;
+pub mod suite;
 pub mod train;
 
 #[derive(Debug, clap::Args)]

@@ -15,7 +15,7 @@ from . import errors
 from ._proto.pmtg.v1 import env_pb2 as pb
 from ._proto.pmtg.v1 import env_pb2_grpc as pb_grpc
 
-PROTOCOL_VERSION = "1.2"
+PROTOCOL_VERSION = "1.3"
 DEFAULT_TARGET = "127.0.0.1:50051"
 
 _AUTORESET = {
@@ -274,6 +274,9 @@ _RESPONSES = {
     "CloseSession": pb.CloseSessionResponse,
     "SaveSnapshot": pb.SaveSnapshotResponse,
     "RestoreSnapshot": pb.RestoreSnapshotResponse,
+    "ListSuites": pb.ListSuitesResponse,
+    "StartEvaluation": pb.StartEvaluationResponse,
+    "EvaluationStep": pb.EvaluationStepResponse,
 }
 
 
@@ -477,6 +480,21 @@ class Connection:
         s = Session(self, r.session)
         dims = s.spec.observation.dim, len(s.spec.info_keys)
         return s, _f32(r.observations, 1, dims[0]), _f32(r.infos, 1, dims[1]), r.state_hash
+
+    def list_suites(self) -> list[Any]:
+        """The evaluation suites the server runs (`pmtg_client.evaluation.SuiteInfo`)."""
+        from .evaluation import SuiteInfo
+
+        return [SuiteInfo.from_proto(s) for s in self.call("ListSuites", pb.ListSuitesRequest()).suites]
+
+    def start_evaluation(self, suite: str, client: str = "pmtg_client") -> Any:
+        """Starts a run of evaluation suite `suite` (`pmtg_client.evaluation.Evaluation`).
+        With the native transport it runs on this connection's stream, one at a time."""
+        from .evaluation import Evaluation
+
+        r = self.call("StartEvaluation", pb.StartEvaluationRequest(
+            suite=suite, client=client, client_protocol_version=PROTOCOL_VERSION))
+        return Evaluation(self, r)
 
     def close(self) -> None:
         """Closes the channel (idempotent)."""

@@ -358,16 +358,20 @@ class CloseSessionResponse(_message.Message):
     def __init__(self) -> None: ...
 
 class SessionRequest(_message.Message):
-    __slots__ = ("create", "reset", "step", "close")
+    __slots__ = ("create", "reset", "step", "close", "start_evaluation", "evaluation_step")
     CREATE_FIELD_NUMBER: _ClassVar[int]
     RESET_FIELD_NUMBER: _ClassVar[int]
     STEP_FIELD_NUMBER: _ClassVar[int]
     CLOSE_FIELD_NUMBER: _ClassVar[int]
+    START_EVALUATION_FIELD_NUMBER: _ClassVar[int]
+    EVALUATION_STEP_FIELD_NUMBER: _ClassVar[int]
     create: CreateSessionRequest
     reset: ResetRequest
     step: StepRequest
     close: CloseSessionRequest
-    def __init__(self, create: _Optional[_Union[CreateSessionRequest, _Mapping]] = ..., reset: _Optional[_Union[ResetRequest, _Mapping]] = ..., step: _Optional[_Union[StepRequest, _Mapping]] = ..., close: _Optional[_Union[CloseSessionRequest, _Mapping]] = ...) -> None: ...
+    start_evaluation: StartEvaluationRequest
+    evaluation_step: EvaluationStepRequest
+    def __init__(self, create: _Optional[_Union[CreateSessionRequest, _Mapping]] = ..., reset: _Optional[_Union[ResetRequest, _Mapping]] = ..., step: _Optional[_Union[StepRequest, _Mapping]] = ..., close: _Optional[_Union[CloseSessionRequest, _Mapping]] = ..., start_evaluation: _Optional[_Union[StartEvaluationRequest, _Mapping]] = ..., evaluation_step: _Optional[_Union[EvaluationStepRequest, _Mapping]] = ...) -> None: ...
 
 class Error(_message.Message):
     __slots__ = ("code", "message")
@@ -378,18 +382,22 @@ class Error(_message.Message):
     def __init__(self, code: _Optional[int] = ..., message: _Optional[str] = ...) -> None: ...
 
 class SessionResponse(_message.Message):
-    __slots__ = ("create", "reset", "step", "close", "error")
+    __slots__ = ("create", "reset", "step", "close", "error", "start_evaluation", "evaluation_step")
     CREATE_FIELD_NUMBER: _ClassVar[int]
     RESET_FIELD_NUMBER: _ClassVar[int]
     STEP_FIELD_NUMBER: _ClassVar[int]
     CLOSE_FIELD_NUMBER: _ClassVar[int]
     ERROR_FIELD_NUMBER: _ClassVar[int]
+    START_EVALUATION_FIELD_NUMBER: _ClassVar[int]
+    EVALUATION_STEP_FIELD_NUMBER: _ClassVar[int]
     create: CreateSessionResponse
     reset: ResetResponse
     step: StepResponse
     close: CloseSessionResponse
     error: Error
-    def __init__(self, create: _Optional[_Union[CreateSessionResponse, _Mapping]] = ..., reset: _Optional[_Union[ResetResponse, _Mapping]] = ..., step: _Optional[_Union[StepResponse, _Mapping]] = ..., close: _Optional[_Union[CloseSessionResponse, _Mapping]] = ..., error: _Optional[_Union[Error, _Mapping]] = ...) -> None: ...
+    start_evaluation: StartEvaluationResponse
+    evaluation_step: EvaluationStepResponse
+    def __init__(self, create: _Optional[_Union[CreateSessionResponse, _Mapping]] = ..., reset: _Optional[_Union[ResetResponse, _Mapping]] = ..., step: _Optional[_Union[StepResponse, _Mapping]] = ..., close: _Optional[_Union[CloseSessionResponse, _Mapping]] = ..., error: _Optional[_Union[Error, _Mapping]] = ..., start_evaluation: _Optional[_Union[StartEvaluationResponse, _Mapping]] = ..., evaluation_step: _Optional[_Union[EvaluationStepResponse, _Mapping]] = ...) -> None: ...
 
 class LinearPolicy(_message.Message):
     __slots__ = ("weights",)
@@ -477,3 +485,112 @@ class EpisodeResult(_message.Message):
     obs_m2: _containers.RepeatedScalarFieldContainer[float]
     infos: bytes
     def __init__(self, index: _Optional[int] = ..., seed: _Optional[int] = ..., episode_return: _Optional[float] = ..., steps: _Optional[int] = ..., fell: _Optional[bool] = ..., mean_speed_error: _Optional[float] = ..., obs_count: _Optional[int] = ..., obs_sum: _Optional[_Iterable[float]] = ..., obs_sum_sq: _Optional[_Iterable[float]] = ..., obs_mean: _Optional[_Iterable[float]] = ..., obs_m2: _Optional[_Iterable[float]] = ..., infos: _Optional[bytes] = ...) -> None: ...
+
+class SuiteInfo(_message.Message):
+    __slots__ = ("id", "name", "version", "description", "env_id", "config", "episodes", "metrics", "speed_error_bar")
+    class ConfigEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: ConfigValue
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[_Union[ConfigValue, _Mapping]] = ...) -> None: ...
+    ID_FIELD_NUMBER: _ClassVar[int]
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    VERSION_FIELD_NUMBER: _ClassVar[int]
+    DESCRIPTION_FIELD_NUMBER: _ClassVar[int]
+    ENV_ID_FIELD_NUMBER: _ClassVar[int]
+    CONFIG_FIELD_NUMBER: _ClassVar[int]
+    EPISODES_FIELD_NUMBER: _ClassVar[int]
+    METRICS_FIELD_NUMBER: _ClassVar[int]
+    SPEED_ERROR_BAR_FIELD_NUMBER: _ClassVar[int]
+    id: str
+    name: str
+    version: int
+    description: str
+    env_id: str
+    config: _containers.MessageMap[str, ConfigValue]
+    episodes: int
+    metrics: _containers.RepeatedScalarFieldContainer[str]
+    speed_error_bar: float
+    def __init__(self, id: _Optional[str] = ..., name: _Optional[str] = ..., version: _Optional[int] = ..., description: _Optional[str] = ..., env_id: _Optional[str] = ..., config: _Optional[_Mapping[str, ConfigValue]] = ..., episodes: _Optional[int] = ..., metrics: _Optional[_Iterable[str]] = ..., speed_error_bar: _Optional[float] = ...) -> None: ...
+
+class ListSuitesRequest(_message.Message):
+    __slots__ = ()
+    def __init__(self) -> None: ...
+
+class ListSuitesResponse(_message.Message):
+    __slots__ = ("suites",)
+    SUITES_FIELD_NUMBER: _ClassVar[int]
+    suites: _containers.RepeatedCompositeFieldContainer[SuiteInfo]
+    def __init__(self, suites: _Optional[_Iterable[_Union[SuiteInfo, _Mapping]]] = ...) -> None: ...
+
+class StartEvaluationRequest(_message.Message):
+    __slots__ = ("suite", "client", "client_protocol_version")
+    SUITE_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
+    suite: str
+    client: str
+    client_protocol_version: str
+    def __init__(self, suite: _Optional[str] = ..., client: _Optional[str] = ..., client_protocol_version: _Optional[str] = ...) -> None: ...
+
+class StartEvaluationResponse(_message.Message):
+    __slots__ = ("evaluation_id", "suite", "spec", "observation", "protocol_version")
+    EVALUATION_ID_FIELD_NUMBER: _ClassVar[int]
+    SUITE_FIELD_NUMBER: _ClassVar[int]
+    SPEC_FIELD_NUMBER: _ClassVar[int]
+    OBSERVATION_FIELD_NUMBER: _ClassVar[int]
+    PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
+    evaluation_id: str
+    suite: SuiteInfo
+    spec: EnvSpec
+    observation: bytes
+    protocol_version: str
+    def __init__(self, evaluation_id: _Optional[str] = ..., suite: _Optional[_Union[SuiteInfo, _Mapping]] = ..., spec: _Optional[_Union[EnvSpec, _Mapping]] = ..., observation: _Optional[bytes] = ..., protocol_version: _Optional[str] = ...) -> None: ...
+
+class EvaluationStepRequest(_message.Message):
+    __slots__ = ("evaluation_id", "action")
+    EVALUATION_ID_FIELD_NUMBER: _ClassVar[int]
+    ACTION_FIELD_NUMBER: _ClassVar[int]
+    evaluation_id: str
+    action: bytes
+    def __init__(self, evaluation_id: _Optional[str] = ..., action: _Optional[bytes] = ...) -> None: ...
+
+class EpisodeMetrics(_message.Message):
+    __slots__ = ("index", "seed", "episode_return", "steps", "fell", "mean_speed_error", "distance", "mean_target_distance", "success")
+    INDEX_FIELD_NUMBER: _ClassVar[int]
+    SEED_FIELD_NUMBER: _ClassVar[int]
+    EPISODE_RETURN_FIELD_NUMBER: _ClassVar[int]
+    STEPS_FIELD_NUMBER: _ClassVar[int]
+    FELL_FIELD_NUMBER: _ClassVar[int]
+    MEAN_SPEED_ERROR_FIELD_NUMBER: _ClassVar[int]
+    DISTANCE_FIELD_NUMBER: _ClassVar[int]
+    MEAN_TARGET_DISTANCE_FIELD_NUMBER: _ClassVar[int]
+    SUCCESS_FIELD_NUMBER: _ClassVar[int]
+    index: int
+    seed: int
+    episode_return: float
+    steps: int
+    fell: bool
+    mean_speed_error: float
+    distance: float
+    mean_target_distance: float
+    success: bool
+    def __init__(self, index: _Optional[int] = ..., seed: _Optional[int] = ..., episode_return: _Optional[float] = ..., steps: _Optional[int] = ..., fell: _Optional[bool] = ..., mean_speed_error: _Optional[float] = ..., distance: _Optional[float] = ..., mean_target_distance: _Optional[float] = ..., success: _Optional[bool] = ...) -> None: ...
+
+class EvaluationStepResponse(_message.Message):
+    __slots__ = ("observation", "reward", "episode_index", "ended", "finished", "report_json")
+    OBSERVATION_FIELD_NUMBER: _ClassVar[int]
+    REWARD_FIELD_NUMBER: _ClassVar[int]
+    EPISODE_INDEX_FIELD_NUMBER: _ClassVar[int]
+    ENDED_FIELD_NUMBER: _ClassVar[int]
+    FINISHED_FIELD_NUMBER: _ClassVar[int]
+    REPORT_JSON_FIELD_NUMBER: _ClassVar[int]
+    observation: bytes
+    reward: float
+    episode_index: int
+    ended: EpisodeMetrics
+    finished: bool
+    report_json: str
+    def __init__(self, observation: _Optional[bytes] = ..., reward: _Optional[float] = ..., episode_index: _Optional[int] = ..., ended: _Optional[_Union[EpisodeMetrics, _Mapping]] = ..., finished: _Optional[bool] = ..., report_json: _Optional[str] = ...) -> None: ...

@@ -90,6 +90,21 @@ class EnvServiceStub:
                 request_serializer=pmtg_dot_v1_dot_env__pb2.RestoreSnapshotRequest.SerializeToString,
                 response_deserializer=pmtg_dot_v1_dot_env__pb2.RestoreSnapshotResponse.FromString,
                 _registered_method=True)
+        self.ListSuites = channel.unary_unary(
+                '/pmtg.v1.EnvService/ListSuites',
+                request_serializer=pmtg_dot_v1_dot_env__pb2.ListSuitesRequest.SerializeToString,
+                response_deserializer=pmtg_dot_v1_dot_env__pb2.ListSuitesResponse.FromString,
+                _registered_method=True)
+        self.StartEvaluation = channel.unary_unary(
+                '/pmtg.v1.EnvService/StartEvaluation',
+                request_serializer=pmtg_dot_v1_dot_env__pb2.StartEvaluationRequest.SerializeToString,
+                response_deserializer=pmtg_dot_v1_dot_env__pb2.StartEvaluationResponse.FromString,
+                _registered_method=True)
+        self.EvaluationStep = channel.unary_unary(
+                '/pmtg.v1.EnvService/EvaluationStep',
+                request_serializer=pmtg_dot_v1_dot_env__pb2.EvaluationStepRequest.SerializeToString,
+                response_deserializer=pmtg_dot_v1_dot_env__pb2.EvaluationStepResponse.FromString,
+                _registered_method=True)
 
 
 class EnvServiceServicer:
@@ -196,6 +211,39 @@ class EnvServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def ListSuites(self, request, context):
+        """Lists the evaluation suites the server runs (protocol 1.3).
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def StartEvaluation(self, request, context):
+        """Starts one run of an evaluation suite and returns its first observation
+        (protocol 1.3). The server holds the suite's config and seeds: the client
+        only sends actions (EvaluationStep); it cannot reset, change the config or
+        learn a seed before its episode has ended. An unknown suite is NOT_FOUND
+        naming the suites the server runs. On a Session stream at most one
+        evaluation runs at a time (a second start is FAILED_PRECONDITION), and an
+        evaluation started there ends with the stream; one started by a unary
+        call is dropped after the server's idle timeout.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def EvaluationStep(self, request, context):
+        """Applies one action to a running evaluation (protocol 1.3). When an
+        episode ends the server resets the next one itself, and the response
+        carries the ended episode's metrics and the next episode's first
+        observation; the response to the suite's last step carries the report.
+        An action after that is FAILED_PRECONDITION; a bad action is
+        INVALID_ARGUMENT (as for Step) and changes nothing.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_EnvServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -253,6 +301,21 @@ def add_EnvServiceServicer_to_server(servicer, server):
                     servicer.RestoreSnapshot,
                     request_deserializer=pmtg_dot_v1_dot_env__pb2.RestoreSnapshotRequest.FromString,
                     response_serializer=pmtg_dot_v1_dot_env__pb2.RestoreSnapshotResponse.SerializeToString,
+            ),
+            'ListSuites': grpc.unary_unary_rpc_method_handler(
+                    servicer.ListSuites,
+                    request_deserializer=pmtg_dot_v1_dot_env__pb2.ListSuitesRequest.FromString,
+                    response_serializer=pmtg_dot_v1_dot_env__pb2.ListSuitesResponse.SerializeToString,
+            ),
+            'StartEvaluation': grpc.unary_unary_rpc_method_handler(
+                    servicer.StartEvaluation,
+                    request_deserializer=pmtg_dot_v1_dot_env__pb2.StartEvaluationRequest.FromString,
+                    response_serializer=pmtg_dot_v1_dot_env__pb2.StartEvaluationResponse.SerializeToString,
+            ),
+            'EvaluationStep': grpc.unary_unary_rpc_method_handler(
+                    servicer.EvaluationStep,
+                    request_deserializer=pmtg_dot_v1_dot_env__pb2.EvaluationStepRequest.FromString,
+                    response_serializer=pmtg_dot_v1_dot_env__pb2.EvaluationStepResponse.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -553,6 +616,87 @@ class EnvService:
             '/pmtg.v1.EnvService/RestoreSnapshot',
             pmtg_dot_v1_dot_env__pb2.RestoreSnapshotRequest.SerializeToString,
             pmtg_dot_v1_dot_env__pb2.RestoreSnapshotResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def ListSuites(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/pmtg.v1.EnvService/ListSuites',
+            pmtg_dot_v1_dot_env__pb2.ListSuitesRequest.SerializeToString,
+            pmtg_dot_v1_dot_env__pb2.ListSuitesResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def StartEvaluation(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/pmtg.v1.EnvService/StartEvaluation',
+            pmtg_dot_v1_dot_env__pb2.StartEvaluationRequest.SerializeToString,
+            pmtg_dot_v1_dot_env__pb2.StartEvaluationResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def EvaluationStep(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/pmtg.v1.EnvService/EvaluationStep',
+            pmtg_dot_v1_dot_env__pb2.EvaluationStepRequest.SerializeToString,
+            pmtg_dot_v1_dot_env__pb2.EvaluationStepResponse.FromString,
             options,
             channel_credentials,
             insecure,
