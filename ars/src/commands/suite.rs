@@ -16,6 +16,9 @@ use pmtg_core::eval::{Evaluation, ReportCheck, ReportContext, verify_report};
 use pmtg_core::policy::Policy;
 use pmtg_core::rng::Rng;
 
+/// A policy as a function from an observation to an action.
+type Actor = Box<dyn FnMut(&[f32], &mut [f32]) + Send>;
+
 /// What acts in the suite.
 #[derive(Debug)]
 pub enum SuitePolicy {
@@ -51,7 +54,7 @@ impl SuitePolicy {
     }
 
     /// The acting function for `spec` (checks a file's env and shapes).
-    fn actor(&self, env_id: &str, spec: &EnvSpec) -> Result<Box<dyn FnMut(&[f32], &mut [f32]) + Send>, String> {
+    fn actor(&self, env_id: &str, spec: &EnvSpec) -> Result<Actor, String> {
         let (low, high) = (spec.action.low.clone(), spec.action.high.clone());
         Ok(match self {
             SuitePolicy::Zero => Box::new(move |_, a| {
