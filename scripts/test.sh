@@ -79,6 +79,18 @@ echo "install with the native transport: $(( $(date +%s) - t0 )) s"
 step "pytest (client-py, transport=native)"
 (cd client-py && PMTG_TRANSPORT=native ../.venv/bin/python -m pytest -q -p no:cacheprovider)
 
+# The example clients in two more languages (issue 16): TypeScript on Node
+# and C++ (Debian's libgrpc++-dev), built, then run against a real server and
+# checked against the Python client's and pmtg-ars's reports for the same
+# actions. About 1 minute (apt, npm ci, the C++ build). PMTG_SKIP_CLIENTS=1 skips it.
+if [ "${PMTG_SKIP_CLIENTS:-0}" != "1" ]; then
+  step "example clients: TypeScript (npm ci, tsc) and C++ (make)"
+  bash clients/build.sh
+  cargo build --locked -p pmtg-ars
+  step "pytest (clients/: the same suite reports from TypeScript, C++, Python and Rust)"
+  PMTG_ARS_BIN="$PWD/target/debug/pmtg-ars" .venv/bin/python -m pytest -q -p no:cacheprovider clients/tests
+fi
+
 # The cross-simulator suite: this project's Minitaur against the reference,
 # pybullet 3.2.7's MinitaurGymEnv, in its own venv (.venv-ref; the client
 # never depends on pybullet). About 1.5 min plus a 100 MB wheel on a fresh

@@ -178,6 +178,28 @@ class Evaluation:
         return EvaluationStep(obs, float(r.reward), int(r.episode_index), ended, bool(r.finished), report)
 
 
+def example_policy(name: str, spec: Any) -> Callable[[np.ndarray], np.ndarray]:
+    """The example policies every example client (clients/typescript,
+    clients/cpp) implements the same way, so that a suite gives the same
+    `results_digest` in every language: `zero`, the middle of the action
+    bounds; `fixed`, that plus a quarter of the half-range times observation
+    element `i mod obs_dim`, clipped; in double precision, rounded to float32 once."""
+    if name not in ("zero", "fixed"):
+        raise ValueError(f"policy {name!r}: not 'zero' or 'fixed'")
+    low = [float(x) for x in np.asarray(spec.action.low, np.float32)]
+    high = [float(x) for x in np.asarray(spec.action.high, np.float32)]
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        out = np.empty(len(low), np.float32)
+        for i, (lo, hi) in enumerate(zip(low, high)):
+            mid, half = (lo + hi) / 2, (hi - lo) / 2
+            v = mid if name == "zero" else mid + 0.25 * half * float(obs[i % len(obs)])
+            out[i] = np.float32(min(max(v, lo), hi))
+        return out
+
+    return act
+
+
 def evaluate(policy: Callable[[np.ndarray], Any], suite: str, target: str | None = None, *,
              client: str | None = None, progress: Callable[[EpisodeMetrics], None] | None = None,
              connection: Any = None, **connection_kwargs: Any) -> EvaluationReport:
