@@ -73,6 +73,11 @@ enum Call {
     /// Snapshot bytes: random, or the target's snapshot with a byte flipped at
     /// `(position, bit)` (`None`: unflipped).
     Restore(Vec<u8>, Option<(usize, u8)>),
+    /// StartEvaluation of an unknown or empty suite (a known one would hold
+    /// a slot until the idle timeout).
+    StartEval(String, String),
+    /// EvaluationStep: `(which evaluation: 0 = the target's, 1 = empty id, 2 = random), action)`.
+    EvalStep(u8, String, Vec<u8>),
 }
 
 fn floats_as_bytes() -> impl Strategy<Value = Vec<u8>> {
@@ -144,6 +149,8 @@ fn call() -> impl Strategy<Value = Call> {
             .prop_map(|(w, id, i)| Call::Snapshot(w, id, i)),
         (prop::collection::vec(any::<u8>(), 0..64), prop::option::of((any::<usize>(), 0u8..8)))
             .prop_map(|(b, f)| Call::Restore(b, f)),
+        (prop_oneof![Just(String::new()), "[a-z-]{1,20}-v[0-9]"], ".{0,300}").prop_map(|(s, c)| Call::StartEval(s, c)),
+        (0u8..3, ".{0,40}", floats_as_bytes()).prop_map(|(w, id, a)| Call::EvalStep(w, id, a)),
     ]
 }
 
@@ -177,6 +184,7 @@ struct World {
     canary: RemoteSession,
     reference: Vec<Vec<f32>>,
     target_id: String,
+    eval_id: String,
 }
 
 const CANARY_STEPS: usize = 64;
@@ -188,7 +196,7 @@ fn canary_action(k: usize) -> [f32; 4] {
 
 fn world() -> World {
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
-    let (server, client, canary, reference, target_id) = rt.block_on(async {
+    let (server, client, canary, reference, target_id, eval_id) = rt.block_on(async {
         let limits = Limits { max_sessions: 64, max_envs_per_session: 8, ..Limits::default() };
         let server = TestServer::start(limits).await;
         let client = server.client().await;
@@ -206,9 +214,10 @@ fn world() -> World {
         canary.reset(&SeedSpec::Continue, None).await.unwrap();
         let target = client.create("figure-eight", &o, 2, &SeedSpec::Base(1), AutoresetMode::NextStep).await.unwrap();
         let target_id = target.id().to_owned();
-        (server, client, canary, reference, target_id)
+        let eval_id = client.start_evaluation("figure-eight-pmtg-v1", "proptest").await.unwrap().id;
+        (server, client, canary, reference, target_id, eval_id)
     });
-    World { rt, _server: server, client, canary, reference, target_id }
+    World { rt, _server: server, client, canary, reference, target_id, eval_id }
 }
 
 #[test]
@@ -219,7 +228,7 @@ fn any_request_gets_ok_or_a_precise_client_error_and_harms_no_other_session() {
     runner
         .run(&prop::collection::vec(call(), 1..8), |calls| {
             let mut guard = w.borrow_mut();
-            let World { rt, client, canary, reference, target_id, .. } = &mut *guard;
+            let World { rt, client, canary, reference, target_id, eval_id, .. } = &mut *guard;
             let mut step = step_cell.get();
             rt.block_on(async {
                 let mut raw = client.raw();
@@ -269,6 +278,15 @@ fn any_request_gets_ok_or_a_precise_client_error_and_harms_no_other_session() {
                                 raw.close_session(proto::CloseSessionRequest { session_id: id }).await.unwrap();
                             }
                             check(r.map(|_| ()))?;
+                        }
+                        Call::StartEval(suite, client) => {
+                            let req = proto::StartEvaluationRequest { suite, client, client_protocol_version: String::new() };
+                            check(raw.start_evaluation(req).await.map(|_| ()))?;
+                        }
+                        Call::EvalStep(wh, id, action) => {
+                            let evaluation_id = id_for(wh, eval_id, id);
+                            let req = proto::EvaluationStepRequest { evaluation_id, action };
+                            check(raw.evaluation_step(req).await.map(|_| ()))?;
                         }
                         Call::Close(wh, id) => {
                             // Never close the shared target: that would only test NOT_FOUND from then on.
