@@ -280,7 +280,8 @@ fn any_request_gets_ok_or_a_precise_client_error_and_harms_no_other_session() {
                             check(r.map(|_| ()))?;
                         }
                         Call::StartEval(suite, client) => {
-                            let req = proto::StartEvaluationRequest { suite, client, client_protocol_version: String::new() };
+                            let req =
+                                proto::StartEvaluationRequest { suite, client, client_protocol_version: String::new() };
                             check(raw.start_evaluation(req).await.map(|_| ()))?;
                         }
                         Call::EvalStep(wh, id, action) => {

@@ -1,6 +1,6 @@
 //! One fuzz input through request decoding and validation, without a
 //! network: the first byte picks the message (create, describe, step,
-//! reset, run-episodes, restore-snapshot), the rest is its protobuf encoding. Whatever the bytes, decoding
+//! reset, run-episodes, restore-snapshot, evaluation start and step), the rest is its protobuf encoding. Whatever the bytes, decoding
 //! and the domain either accept the request or refuse it with a client-error
 //! status; a panic, an INTERNAL or UNKNOWN status, an empty message or a
 //! non-finite number in an accepted answer is a bug (the function panics).
@@ -16,7 +16,9 @@
 use pmtg_core::{AutoresetMode, EnvError, SeedSpec, Session};
 use prost::Message;
 
-use pmtg_proto::codec::{decode_actions, decode_create, decode_reset, overrides_from_proto, policy_from_proto};
+use pmtg_proto::codec::{
+    decode_action, decode_actions, decode_create, decode_reset, overrides_from_proto, policy_from_proto,
+};
 use pmtg_proto::proto;
 use pmtg_proto::status::{code_of, is_client_error};
 
@@ -43,7 +45,7 @@ fn session() -> Session {
 /// Runs one input; panics on a bug.
 pub fn one_input(data: &[u8]) {
     let Some((&which, body)) = data.split_first() else { return };
-    match which % 6 {
+    match which % 7 {
         0 => {
             let Ok(req) = proto::CreateSessionRequest::decode(body) else { return };
             let req = match decode_create(req) {
@@ -101,6 +103,29 @@ pub fn one_input(data: &[u8]) {
                     finite(&out.infos);
                 }
                 Err(e) => refused(e),
+            }
+        }
+        6 => {
+            // An evaluation: the suite looked up as StartEvaluation does, then
+            // one EvaluationStep's action decoded and stepped.
+            let Ok(req) = proto::EvaluationStepRequest::decode(body) else { return };
+            let suites = pmtg_envs::suites::suites();
+            let id = if req.evaluation_id.is_empty() { "figure-eight-pmtg-v1" } else { req.evaluation_id.as_str() };
+            let suite = match suites.get(id) {
+                Ok(s) => s,
+                Err(e) => return refused(e),
+            };
+            let catalog = pmtg_envs::catalog();
+            let kind = catalog.get(&suite.env_id).expect("suites are checked against the catalog");
+            let (mut e, obs) = pmtg_core::eval::Evaluation::start("fuzz", suite.clone(), kind.as_ref()).expect("start");
+            finite(&obs);
+            let action = match decode_action(&req.action, e.spec().action.dim()) {
+                Ok(a) => a,
+                Err(err) => return refused(err),
+            };
+            match e.step(&action) {
+                Ok(out) => finite(&out.observation),
+                Err(err) => refused(err),
             }
         }
         5 => {
@@ -213,6 +238,9 @@ mod tests {
         let snap =
             proto::RestoreSnapshotRequest { snapshot: s.snapshot(1).expect("snapshot").bytes, ..Default::default() };
         valid.push([vec![5u8], snap.encode_to_vec()].concat());
+        let eval =
+            proto::EvaluationStepRequest { evaluation_id: String::new(), action: pmtg_proto::encode_f32(&[0.5; 4]) };
+        valid.push([vec![6u8], eval.encode_to_vec()].concat());
         for v in &valid {
             one_input(v);
         }

@@ -376,6 +376,16 @@ pub fn stats_from_result(r: &proto::EpisodeResult) -> RunningStats {
     RunningStats { count: r.obs_count as f64, mean: r.obs_mean.clone(), m2: r.obs_m2.clone() }
 }
 
+/// An evaluation step's action: float32 `[action_dim]`, else the shape error.
+pub fn decode_action(bytes: &[u8], action_dim: usize) -> Result<Vec<f32>, EnvError> {
+    decode_f32(bytes).filter(|a| a.len() == action_dim).ok_or(EnvError::ActionShape {
+        num_envs: 1,
+        action_dim,
+        expected_bytes: action_dim * 4,
+        got_bytes: bytes.len(),
+    })
+}
+
 /// A suite as `pmtg.v1.SuiteInfo` (its seeds stay on the server).
 pub fn suite_to_proto(s: &pmtg_core::eval::SuiteDef) -> proto::SuiteInfo {
     proto::SuiteInfo {

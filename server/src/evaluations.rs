@@ -137,13 +137,7 @@ impl Evaluations {
                     });
                 }
             };
-            let dim = eval.spec().action.dim();
-            let action = pmtg_proto::decode_f32(&action).filter(|a| a.len() == dim).ok_or(EnvError::ActionShape {
-                num_envs: 1,
-                action_dim: dim,
-                expected_bytes: dim * 4,
-                got_bytes: action.len(),
-            })?;
+            let action = pmtg_proto::codec::decode_action(&action, eval.spec().action.dim())?;
             let step = eval.step(&action)?;
             if !step.finished {
                 return Ok((step, None));
