@@ -85,7 +85,8 @@ def cell(report: dict) -> str:
     s, digest = report["summary"], report["results_digest"].split(":")[1][:8]
     if "mean_speed_error" in s:
         ok = f", {s['successes']}/{s['episodes']} meet the bar" if "successes" in s else ""
-        return f"{s['mean_speed_error']:.3f} m/s, {s['falls']} falls{ok} (`{digest}`)"
+        falls = f"{s['falls']} fall" + ("" if s["falls"] == 1 else "s")
+        return f"{s['mean_speed_error']:.3f} m/s, {falls}{ok} (`{digest}`)"
     return f"{s['mean_target_distance']:.4f} (`{digest}`)"
 
 
