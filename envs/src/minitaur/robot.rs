@@ -155,7 +155,20 @@ pub struct ModelOptions {
     /// contacts for anything that can close the gap in one step (rapier adds
     /// the approach velocity times dt) and removes those forces.
     pub contact_prediction_distance: f64,
+    /// Sprung feet: each lower link's ground contact is a small "shoe" body
+    /// on a prismatic joint along the link, held by a spring of this
+    /// stiffness (N/m; rapier's force-based joint motor), as the reference's
+    /// soft contact (stiffness 1e4) is a spring-damper. 0: rigid feet, the
+    /// ground touching the lower links themselves.
+    pub foot_spring_stiffness: f64,
+    /// The sprung feet's damping (N s/m; the reference's contact damping is 10).
+    pub foot_spring_damping: f64,
 }
+
+/// A sprung foot's mass (kg), taken from its lower link's.
+const SHOE_MASS: f32 = 0.005;
+/// A sprung foot's travel along the link either way (m).
+const SHOE_TRAVEL: f32 = 0.015;
 
 impl ModelOptions {
     /// This project's model before the cross-simulator suite.
@@ -170,6 +183,8 @@ impl ModelOptions {
         coulomb_friction: false,
         self_contact_frequency: 30.0,
         contact_prediction_distance: 0.02,
+        foot_spring_stiffness: 0.0,
+        foot_spring_damping: 10.0,
     };
 }
 
@@ -186,6 +201,8 @@ impl Default for ModelOptions {
             coulomb_friction: true,
             self_contact_frequency: 30.0,
             contact_prediction_distance: 0.002,
+            foot_spring_stiffness: 0.0,
+            foot_spring_damping: 10.0,
         }
     }
 }
@@ -228,6 +245,8 @@ pub struct Robot {
     /// Upper bodies in motor order (leg * 2 + {0: L, 1: R}).
     uppers: [RigidBodyHandle; 8],
     lowers: [RigidBodyHandle; 8],
+    /// With sprung feet, each lower link's shoe (else empty).
+    shoes: Vec<RigidBodyHandle>,
     /// Whether motor i drives its leg's forward-pointing link.
     forward: [bool; 8],
     /// Foot anchor of motor i's lower link in that link's frame.
@@ -392,6 +411,8 @@ impl Robot {
         let mut lowers = [RigidBodyHandle::invalid(); 8];
         let mut forward = [false; 8];
         let mut foot_anchor = [Vector::ZERO; 8];
+        let sprung = model.foot_spring_stiffness > 0.0;
+        let mut shoes = Vec::new();
         for leg_id in 0..4 {
             let hip_x = if leg::is_front(leg_id) { HIP_X } else { -HIP_X };
             let side: f32 = if leg::is_left(leg_id) { 1.0 } else { -1.0 };
@@ -434,13 +455,14 @@ impl Robot {
                 let foot_rel = Vector::new(foot0[0] as f32, 0.0, foot0[1] as f32) - knee_local;
                 let link_dir = foot_rel / LOWER_LINK as f32;
                 let frame = Rotation::from_rotation_arc(Vector::Z, link_dir);
+                let lower_mass = if sprung { LOWER_MASS - SHOE_MASS } else { LOWER_MASS };
                 let lower = world.bodies.insert(
                     RigidBodyBuilder::dynamic()
                         .translation(knee_world)
                         .additional_mass_properties(MassProperties::with_principal_inertia_frame(
                             Vector::ZERO,
-                            LOWER_MASS * ms,
-                            Vector::new(1.7062e-4, 1.7062e-4, 1.2e-6) * ms,
+                            lower_mass * ms,
+                            Vector::new(1.7062e-4, 1.7062e-4, 1.2e-6) * (lower_mass / LOWER_MASS) * ms,
                             frame,
                         ))
                         .can_sleep(false),
@@ -455,9 +477,43 @@ impl Robot {
                     .density(0.0)
                     .friction(config.friction as f32)
                     .friction_combine_rule(combine)
-                    .restitution(0.0)
-                    .collision_groups(lower_groups);
-                world.colliders.insert_with_parent(foot_collider, lower, &mut world.bodies);
+                    .restitution(0.0);
+                if sprung {
+                    // The shoe carries the link's shape against the ground;
+                    // the link keeps it against the other links only.
+                    let shoe = world.bodies.insert(
+                        RigidBodyBuilder::dynamic()
+                            .translation(knee_world)
+                            .additional_mass_properties(MassProperties::with_principal_inertia_frame(
+                                link_dir * 0.1,
+                                SHOE_MASS * ms,
+                                Vector::new(1.7062e-4, 1.7062e-4, 1.2e-6) * (SHOE_MASS / LOWER_MASS) * ms,
+                                frame,
+                            ))
+                            .can_sleep(false),
+                    );
+                    let links_only = InteractionGroups::new(Group::GROUP_1, Group::GROUP_1, InteractionTestMode::And);
+                    if model.self_collision && !narrow {
+                        let c = foot_collider.clone().collision_groups(links_only);
+                        world.colliders.insert_with_parent(c, lower, &mut world.bodies);
+                    }
+                    world.colliders.insert_with_parent(
+                        foot_collider.collision_groups(only_ground),
+                        shoe,
+                        &mut world.bodies,
+                    );
+                    let spring = PrismaticJointBuilder::new(link_dir)
+                        .local_anchor1(Vector::ZERO)
+                        .local_anchor2(Vector::ZERO)
+                        .limits([-SHOE_TRAVEL, SHOE_TRAVEL])
+                        .motor_model(MotorModel::ForceBased)
+                        .motor_position(0.0, model.foot_spring_stiffness as f32, model.foot_spring_damping as f32)
+                        .contacts_enabled(false);
+                    world.impulse_joints.insert(lower, shoe, spring, true);
+                    shoes.push(shoe);
+                } else {
+                    world.colliders.insert_with_parent(foot_collider.collision_groups(lower_groups), lower, &mut world.bodies);
+                }
 
                 // Hip joints keep contacts on under self-collision: the
                 // reference's rails (the upper links' grandparents) collide
@@ -484,13 +540,13 @@ impl Robot {
                 .contacts_enabled(false);
             world.impulse_joints.insert(lowers[a], lowers[b], closure, true);
         }
-        Self { world, chassis, uppers, lowers, forward, foot_anchor, config, blown_up: false }
+        Self { world, chassis, uppers, lowers, shoes, forward, foot_anchor, config, blown_up: false }
     }
 
     /// Every body's handle, in [`body_names`] order: the chassis, the upper
     /// bodies, the lower links.
     fn handles(&self) -> impl Iterator<Item = RigidBodyHandle> + '_ {
-        std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers)
+        std::iter::once(self.chassis).chain(self.uppers).chain(self.lowers).chain(self.shoes.iter().copied())
     }
 
     /// The contact pairs between two robot bodies, with each body's index in
@@ -525,7 +581,8 @@ impl Robot {
                 });
                 let at = at.unwrap_or([f64::NAN; 3]);
                 let gap = pushing().map(|p| f64::from(p.dist)).fold(f64::INFINITY, f64::min);
-                out.push((names[a].clone(), names[b].clone(), f, at, gap));
+                let name = |i: usize| names.get(i).cloned().unwrap_or_else(|| format!("shoe_{}", i - names.len()));
+                out.push((name(a), name(b), f, at, gap));
             }
         }
         out
@@ -547,7 +604,9 @@ impl Robot {
     /// with the ground in the last physics step, for diagnostics.
     pub fn ground_normal_forces(&self) -> [f64; 4] {
         let mut out = [0.0; 4];
-        let lower = |h: Option<RigidBodyHandle>| h.and_then(|h| self.lowers.iter().position(|&l| l == h));
+        let lower = |h: Option<RigidBodyHandle>| {
+            h.and_then(|h| self.lowers.iter().position(|&l| l == h).or_else(|| self.shoes.iter().position(|&l| l == h)))
+        };
         for pair in self.world.narrow_phase.contact_pairs() {
             let (Some(c1), Some(c2)) =
                 (self.world.colliders.get(pair.collider1), self.world.colliders.get(pair.collider2))
@@ -752,7 +811,8 @@ impl Robot {
         [f64::from(roll), f64::from(pitch), f64::from(w.x), f64::from(w.y)]
     }
 
-    /// Every body: the chassis, then the upper bodies, then the lower links.
+    /// Every body: the chassis, then the upper bodies, then the lower links,
+    /// then the sprung feet's shoes if any.
     fn bodies(&self) -> impl Iterator<Item = &RigidBody> {
         self.handles().map(|h| self.body(h))
     }
@@ -780,7 +840,9 @@ impl Robot {
     /// every body, in [`body_names`] order (body origins: chassis centre,
     /// hip axes for upper bodies, knees for lower links).
     pub fn body_poses(&self) -> Vec<[f64; 7]> {
+        // The named bodies only: a shoe moves with its lower link.
         self.bodies()
+            .take(1 + self.uppers.len() + self.lowers.len())
             .map(|b| {
                 let (p, q) = (b.translation(), *b.rotation());
                 [p.x, p.y, p.z, q.x, q.y, q.z, q.w].map(f64::from)
@@ -855,6 +917,27 @@ mod tests {
         assert!((0.145..0.175).contains(&h), "height {h}");
         assert!(r.up_z() > 0.999, "{}", r.up_z());
         assert!(r.foot_gaps().iter().all(|&g| g < 1e-3), "{:?}", r.foot_gaps());
+    }
+
+    #[test]
+    fn sprung_feet_keep_the_mass_and_sink_by_about_weight_over_stiffness() {
+        let with = |k: f64| {
+            let model = ModelOptions { foot_spring_stiffness: k, ..ModelOptions::default() };
+            let mut r = Robot::new(RobotConfig { model, ..RobotConfig::default() });
+            stand(&mut r, 2.0);
+            assert!(r.is_finite() && r.up_z() > 0.999, "k = {k}");
+            assert!(r.foot_gaps().iter().all(|&g| g < 1e-3), "k = {k}: {:?}", r.foot_gaps());
+            assert!((r.mass() - 6.0).abs() < 1e-4, "k = {k}: mass {}", r.mass());
+            assert_eq!(r.body_poses().len(), body_names().len(), "k = {k}: the shoes are not named bodies");
+            (r.base_position()[2], r.ground_normal_forces().iter().sum::<f64>())
+        };
+        let (rigid, w_rigid) = with(0.0);
+        let (soft, w_soft) = with(3000.0);
+        // The whole weight stands on the shoes, and 8 springs of 3 kN/m under
+        // about 60 N give a few mm (the spring motor is not exactly linear).
+        assert!((w_soft - 60.0).abs() < 3.0 && (w_rigid - 60.0).abs() < 3.0, "{w_rigid} {w_soft}");
+        let sink = rigid - soft;
+        assert!((0.001..0.01).contains(&sink), "rigid {rigid}, sprung {soft}: sank {sink}");
     }
 
     #[test]

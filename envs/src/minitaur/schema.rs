@@ -91,6 +91,20 @@ impl MinitaurKind {
                         "box",
                         &["box", "capsule"],
                     ),
+                    K::number(
+                        "foot_spring_stiffness",
+                        "sprung feet: stiffness (N/m) of a spring along each lower link between it and a 5 g shoe that meets the ground (the reference's soft contact is a 1e4 N/m spring-damper); 0: rigid feet",
+                        0.0,
+                        0.0,
+                        1.0e6,
+                    ),
+                    K::number(
+                        "foot_spring_damping",
+                        "sprung feet: damping (N s/m) of the spring of foot_spring_stiffness (the reference's contact damping: 10)",
+                        10.0,
+                        0.0,
+                        1.0e4,
+                    ),
                     K::choice(
                         "chain_layout",
                         "which chain of a leg runs inboard: reference (the forward-pointing one) or mirrored (the pre-suite model)",
