@@ -473,11 +473,8 @@ impl Robot {
                     FootShape::Capsule => ColliderBuilder::capsule_z(LOWER_LINK as f32 / 2.0, FOOT_RADIUS)
                         .position(Pose::from_parts(foot_rel / 2.0, frame)),
                 };
-                let foot_collider = shape
-                    .density(0.0)
-                    .friction(config.friction as f32)
-                    .friction_combine_rule(combine)
-                    .restitution(0.0);
+                let foot_collider =
+                    shape.density(0.0).friction(config.friction as f32).friction_combine_rule(combine).restitution(0.0);
                 if sprung {
                     // The shoe carries the link's shape against the ground;
                     // the link keeps it against the other links only.
@@ -512,7 +509,11 @@ impl Robot {
                     world.impulse_joints.insert(lower, shoe, spring, true);
                     shoes.push(shoe);
                 } else {
-                    world.colliders.insert_with_parent(foot_collider.collision_groups(lower_groups), lower, &mut world.bodies);
+                    world.colliders.insert_with_parent(
+                        foot_collider.collision_groups(lower_groups),
+                        lower,
+                        &mut world.bodies,
+                    );
                 }
 
                 // Hip joints keep contacts on under self-collision: the
