@@ -78,6 +78,8 @@ enum Call {
     StartEval(String, String),
     /// EvaluationStep: `(which evaluation: 0 = the target's, 1 = empty id, 2 = random), action)`.
     EvalStep(u8, String, Vec<u8>),
+    /// Render: `(which session, id, env_indices, width, height)`.
+    Render(u8, String, Vec<u32>, u32, u32),
 }
 
 fn floats_as_bytes() -> impl Strategy<Value = Vec<u8>> {
@@ -151,6 +153,12 @@ fn call() -> impl Strategy<Value = Call> {
             .prop_map(|(b, f)| Call::Restore(b, f)),
         (prop_oneof![Just(String::new()), "[a-z-]{1,20}-v[0-9]"], ".{0,300}").prop_map(|(s, c)| Call::StartEval(s, c)),
         (0u8..3, ".{0,40}", floats_as_bytes()).prop_map(|(w, id, a)| Call::EvalStep(w, id, a)),
+        {
+            // Sizes around the bounds (16, 1920) and cheap valid ones.
+            let side = || prop_oneof![Just(0u32), Just(15), Just(16), Just(1921), Just(u32::MAX), 16u32..120];
+            let indices = prop::collection::vec(prop_oneof![Just(0u32), Just(1), Just(2), any::<u32>()], 0..4);
+            (0u8..3, ".{0,40}", indices, side(), side()).prop_map(|(w, id, i, x, y)| Call::Render(w, id, i, x, y))
+        },
     ]
 }
 
@@ -288,6 +296,11 @@ fn any_request_gets_ok_or_a_precise_client_error_and_harms_no_other_session() {
                             let evaluation_id = id_for(wh, eval_id, id);
                             let req = proto::EvaluationStepRequest { evaluation_id, action };
                             check(raw.evaluation_step(req).await.map(|_| ()))?;
+                        }
+                        Call::Render(wh, id, env_indices, width, height) => {
+                            let session_id = id_for(wh, target_id, id);
+                            let req = proto::RenderRequest { session_id, env_indices, width, height };
+                            check(raw.render(req).await.map(|_| ()))?;
                         }
                         Call::Close(wh, id) => {
                             // Never close the shared target: that would only test NOT_FOUND from then on.

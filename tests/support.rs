@@ -158,4 +158,7 @@ impl Target for GrpcTarget {
     fn step(&mut self, h: &mut RemoteSession, actions: &[f32]) -> Result<StepOutput, tonic::Status> {
         self.rt.block_on(h.step(actions))
     }
+    fn render(&mut self, h: &mut RemoteSession, width: u32, height: u32) -> Result<Vec<Vec<u8>>, tonic::Status> {
+        self.rt.block_on(h.render(&[], width, height))
+    }
 }

@@ -19,7 +19,7 @@ def test_check_env_passes_without_warnings(target, controller):
     env = pmtg_client.make("figure-eight", target=target, seed=0, controller=controller)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        check_env(env, skip_render_check=True)
+        check_env(env)
     assert [str(w.message) for w in caught] == []
     obs_dim, act_dim = CONTROLLERS[controller]
     assert env.observation_space.shape == (obs_dim,)

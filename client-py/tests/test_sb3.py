@@ -48,3 +48,30 @@ def test_ppo_trains_on_the_adapter(target):
     model.learn(total_timesteps=256)
     assert model.num_timesteps >= 256
     venv.close()
+
+
+def test_get_images_gives_server_frames_and_vec_video_recorder_writes_them(target, tmp_path):
+    """render_mode="rgb_array": get_images() equals DummyVecEnv's over single
+    remote envs (the same frames), and SB3's VecVideoRecorder writes a video."""
+    from stable_baselines3.common.vec_env import VecVideoRecorder
+
+    kw = {"target": target, "render_mode": "rgb_array", "render_width": 64, "render_height": 48}
+    ours = pmtg_client.make_sb3_vec_env("figure-eight", 2, **kw)
+    ref = DummyVecEnv([lambda: pmtg_client.make("figure-eight", **kw) for _ in range(2)])
+    ours.seed(3)
+    ref.seed(3)
+    ours.reset()
+    ref.reset()
+    for a, b in zip(ours.get_images(), ref.get_images()):
+        assert a.shape == (48, 64, 3)
+        np.testing.assert_array_equal(a, b)
+    assert ours.render().shape[2] == 3  # SB3 tiles the frames
+    pytest.importorskip("moviepy")
+    rec = VecVideoRecorder(ours, str(tmp_path / "v"), record_video_trigger=lambda step: step == 0, video_length=30)
+    rec.reset()
+    for _ in range(31):
+        rec.step(np.zeros((2, 4), np.float32))
+    rec.close()
+    videos = list((tmp_path / "v").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 500
+    ref.close()

@@ -41,6 +41,8 @@ pub trait Target {
     fn step(&mut self, h: &mut Self::Handle, actions: &[f32]) -> Result<StepOutput, Self::Error>;
     /// The config keys of `env_id` as the target describes them.
     fn config_keys(&mut self, env_id: &str) -> Result<Vec<KeyInfo>, Self::Error>;
+    /// Frames of every copy, RGB8 `width` x `height` each (the Render rpc).
+    fn render(&mut self, h: &mut Self::Handle, width: u32, height: u32) -> Result<Vec<Vec<u8>>, Self::Error>;
 }
 
 /// One config key as a target describes it (what the contract needs to
@@ -117,6 +119,9 @@ impl Target for LocalTarget {
     }
     fn config_keys(&mut self, env_id: &str) -> Result<Vec<KeyInfo>, EnvError> {
         Ok(self.catalog.get(env_id)?.schema().keys.iter().map(KeyInfo::of).collect())
+    }
+    fn render(&mut self, h: &mut Session, width: u32, height: u32) -> Result<Vec<Vec<u8>>, EnvError> {
+        Ok(h.render(&[], width, height)?.into_iter().map(|f| f.rgb).collect())
     }
 }
 
@@ -358,7 +363,55 @@ pub fn check<T: Target>(
         }
     }
     check_episode_configs(t, env_id, overrides, opts, &ep)?;
+    check_render(t, env_id, overrides, seed, &ep)?;
     Ok(report)
+}
+
+/// Frames (the Render rpc): refused before the first reset and outside the
+/// size bounds; of the asked size and not of one colour; the same seed and
+/// actions give the same frames; they change as the episode goes on; and
+/// rendering between steps changes nothing.
+fn check_render<T: Target>(
+    t: &mut T,
+    env_id: &str,
+    overrides: &Overrides,
+    seed: u64,
+    ep: &Episode,
+) -> Result<(), String> {
+    let (w, h) = (48u32, 32u32);
+    let mut frames_of_run = || -> Result<Vec<Vec<u8>>, String> {
+        let (mut s, _) = ok(t.create(env_id, overrides, &[seed], AutoresetMode::Disabled), "create")?;
+        ensure!(t.render(&mut s, w, h).is_err(), "a frame before the first reset was drawn");
+        ok(t.reset(&mut s, &SeedSpec::Base(seed), None, &[]), "reset")?;
+        for (bad_w, bad_h) in [(w, 8), (4000, h), (0, 0)] {
+            ensure!(t.render(&mut s, bad_w, bad_h).is_err(), "a {bad_w} x {bad_h} frame was drawn");
+        }
+        let mut frames = vec![ok(t.render(&mut s, w, h), "render after reset")?.remove(0)];
+        let m = ep.steps.len().min(25);
+        for (k, a) in ep.actions.iter().take(m).enumerate() {
+            let out = ok(t.step(&mut s, a), "step between frames")?;
+            ensure!(
+                bits(&out.observations) == bits(&ep.steps[k].observations)
+                    && bits(&out.infos) == bits(&ep.steps[k].infos),
+                "step {}: rendering between steps changed the episode",
+                k + 1
+            );
+            let f = ok(t.render(&mut s, w, h), "render")?;
+            ensure!(f.len() == 1 && f[0].len() == (w * h * 3) as usize, "a frame of the wrong size");
+            frames.push(f.into_iter().next().unwrap_or_default());
+        }
+        Ok(frames)
+    };
+    let a = frames_of_run()?;
+    let b = frames_of_run()?;
+    ensure!(a == b, "the same seed and actions gave different frames");
+    let first = &a[0];
+    let distinct: std::collections::BTreeSet<&[u8]> = first.chunks(3).collect();
+    ensure!(distinct.len() > 3, "the first frame has {} colours: blank", distinct.len());
+    if a.len() > 10 {
+        ensure!(a.iter().any(|f| f != first), "{} frames did not change as the episode went on", a.len());
+    }
+    Ok(())
 }
 
 /// Per-episode configs: a per-episode key set at reset runs bit for bit as a

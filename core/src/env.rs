@@ -48,6 +48,12 @@ pub trait Env: Send + std::fmt::Debug {
         let _ = bytes;
         Err(crate::snapshot::bad("this environment has no snapshots"))
     }
+    /// What a frame of the current state shows (the Render rpc; drawn by
+    /// [`crate::render::rasterize`]). A function of the state only: it never
+    /// changes the copy. `None`: this env cannot render.
+    fn scene(&self) -> Option<crate::render::Scene> {
+        None
+    }
 }
 
 /// An environment family: its id, config schema and a constructor.

@@ -58,9 +58,9 @@ pub enum EnvError {
     #[error("actions[{env}][{index}] ({name}): value {value} is outside the bounds [{low}, {high}]")]
     ActionOutOfBounds { env: usize, index: usize, name: String, value: f32, low: f32, high: f32 },
 
-    /// Step before the first reset.
-    #[error("session {session}: step called before reset; call Reset first")]
-    NotReset { session: String },
+    /// A step, a snapshot or a frame before the first reset.
+    #[error("session {session}: {call} called before reset; call Reset first")]
+    NotReset { session: String, call: &'static str },
 
     /// With autoreset DISABLED, a step on a copy whose episode has ended.
     #[error(

@@ -6,6 +6,7 @@
 //!   environments (the environments themselves are the `pmtg-envs` crate).
 //! * [`session`]: batched sessions with seeding and Gymnasium-style autoreset.
 //! * [`snapshot`]: the checksummed byte format of one env copy's state.
+//! * [`render`]: frames drawn without a display or a GPU (the Render rpc).
 //! * [`eval`]: evaluation suites, run by the server, and their signed reports.
 //! * [`contract`]: the generic contract every environment must pass.
 //! * [`policy`]: the linear and MLP policies ARS trains and the server can run;
@@ -21,6 +22,7 @@ pub mod error;
 pub mod eval;
 pub mod pmtg;
 pub mod policy;
+pub mod render;
 pub mod rng;
 pub mod rollout;
 pub mod session;

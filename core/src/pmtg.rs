@@ -84,6 +84,11 @@ impl<T: TrajectoryGenerator> PmtgLayer<T> {
         &self.u_tg
     }
 
+    /// The TG parameters of the last step (zero before the first).
+    pub fn params(&self) -> &[f64] {
+        &self.params
+    }
+
     /// The TG.
     pub fn tg(&self) -> &T {
         &self.tg

@@ -287,7 +287,7 @@ impl Session {
     /// Checks a step's actions against the session without changing anything.
     pub fn validate_actions(&self, actions: &[f32]) -> Result<(), EnvError> {
         if !self.started {
-            return Err(EnvError::NotReset { session: self.id.clone() });
+            return Err(EnvError::NotReset { session: self.id.clone(), call: "step" });
         }
         let spec = &self.spec.action;
         let ad = spec.dim();
@@ -394,6 +394,52 @@ fn mode_byte(m: AutoresetMode) -> u8 {
 }
 
 impl Session {
+    /// Frames of the copies `envs` (every copy if empty), `width` x `height`
+    /// each: [`Session::scenes`], then [`crate::render::rasterize`].
+    pub fn render(&self, envs: &[usize], width: u32, height: u32) -> Result<Vec<crate::render::Frame>, EnvError> {
+        Ok(self.scenes(envs, width, height)?.iter().map(|s| crate::render::rasterize(s, width, height)).collect())
+    }
+
+    /// What frames of the copies `envs` (every copy if empty) would show,
+    /// after checking the request: a size outside the bounds, more than
+    /// [`crate::render::MAX_PIXELS`] pixels in all, an index that is not a
+    /// copy, a session never reset and an env that cannot render are
+    /// refused. Cheap (no pixels) and changes nothing, so a server can
+    /// rasterise off the session's lock.
+    pub fn scenes(&self, envs: &[usize], width: u32, height: u32) -> Result<Vec<crate::render::Scene>, EnvError> {
+        use crate::render::{MAX_PIXELS, check_size};
+        check_size(width, height)?;
+        let n = self.num_envs();
+        let all: Vec<usize> = if envs.is_empty() { (0..n).collect() } else { envs.to_vec() };
+        if let Some((i, &bad)) = all.iter().enumerate().find(|&(_, &e)| e >= n) {
+            return Err(EnvError::InvalidArgument {
+                field: format!("env_indices[{i}]"),
+                reason: format!("{bad} is not a copy of this session (num_envs = {n})"),
+            });
+        }
+        let pixels = u64::from(width) * u64::from(height) * all.len() as u64;
+        if pixels > MAX_PIXELS {
+            return Err(EnvError::InvalidArgument {
+                field: "width".into(),
+                reason: format!(
+                    "{} frames of {width} x {height} are {pixels} pixels, more than the {MAX_PIXELS} one response may carry; ask for fewer copies (env_indices) or smaller frames",
+                    all.len()
+                ),
+            });
+        }
+        if !self.started {
+            return Err(EnvError::NotReset { session: self.id.clone(), call: "render" });
+        }
+        all.iter()
+            .map(|&e| {
+                self.slots[e].env.scene().ok_or_else(|| EnvError::InvalidArgument {
+                    field: "session_id".into(),
+                    reason: format!("env {:?} cannot render", self.env_id),
+                })
+            })
+            .collect()
+    }
+
     /// A snapshot of copy `env`: what a one-copy session made by
     /// [`Session::restore`] continues from, bit for bit.
     pub fn snapshot(&self, env: usize) -> Result<Snapshot, EnvError> {
@@ -404,7 +450,7 @@ impl Session {
             reason: format!("{env} is not a copy of this session (num_envs = {n})"),
         })?;
         if !self.started {
-            return Err(EnvError::NotReset { session: self.id.clone() });
+            return Err(EnvError::NotReset { session: self.id.clone(), call: "a snapshot" });
         }
         let state = slot.env.save_state().ok_or_else(|| EnvError::InvalidArgument {
             field: "session_id".into(),

@@ -26,6 +26,7 @@ use pmtg_core::config::{Config, ConfigKey, ConfigSchema};
 use pmtg_core::env::{Env, EnvKind, Transition};
 use pmtg_core::error::EnvError;
 use pmtg_core::pmtg::PmtgLayer;
+use pmtg_core::render::{Camera, Projection, Scene, Shape};
 use pmtg_core::rng::Rng;
 use pmtg_core::snapshot::{Reader, Writer, bad};
 use pmtg_core::spec::{EnvSpec, TensorSpec};
@@ -232,6 +233,44 @@ impl Env for FigureEight {
         self.k += 1;
         self.observe(obs, info);
         Transition { reward: -info[2], terminated: false, truncated: self.k >= self.episode_steps }
+    }
+
+    fn scene(&self) -> Option<Scene> {
+        // Seen from above: the square, a 0.5 m grid, the target curve and
+        // its current point, the TG's curve at the last amplitudes and its
+        // output (PMTG), and the point.
+        let camera = Camera {
+            eye: [0.0, 0.0, 5.0],
+            target: [0.0, 0.0, 0.0],
+            up: [0.0, 1.0, 0.0],
+            projection: Projection::Orthographic { half_height: 1.1 },
+        };
+        let mut s = Scene::new(camera, [255, 255, 255]);
+        for i in -1..=1 {
+            let c = f64::from(i) * 0.5;
+            s.add(Shape::Polyline { points: vec![[c, -1.0, 0.0], [c, 1.0, 0.0]], width_px: 1.0 }, [225, 225, 225]);
+            s.add(Shape::Polyline { points: vec![[-1.0, c, 0.0], [1.0, c, 0.0]], width_px: 1.0 }, [225, 225, 225]);
+        }
+        let square = vec![[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0], [-1.0, -1.0, 0.0]];
+        s.add(Shape::Polyline { points: square, width_px: 2.0 }, [120, 120, 120]);
+        let curve = |f: &dyn Fn(f64) -> [f64; 2], z: f64| -> Vec<[f64; 3]> {
+            (0..=200).map(|i| f(TAU * f64::from(i) / 200.0)).map(|p| [p[0], p[1], z]).collect()
+        };
+        s.add(Shape::Polyline { points: curve(&target, 0.01), width_px: 2.0 }, [40, 90, 200]);
+        if self.controller == Controller::Pmtg {
+            let a = self.layer.params();
+            let (ax, ay) = (a[0], a[1]);
+            s.add(
+                Shape::Polyline { points: curve(&|phi| FigureEightTg::curve(phi, ax, ay), 0.02), width_px: 2.0 },
+                [240, 150, 30],
+            );
+            let u = self.layer.u_tg();
+            s.add(Shape::Sphere { center: [u[0], u[1], 0.1], radius: 0.025 }, [240, 150, 30]);
+        }
+        let t = self.target_now();
+        s.add(Shape::Sphere { center: [t[0], t[1], 0.1], radius: 0.03 }, [40, 90, 200]);
+        s.add(Shape::Sphere { center: [self.pos[0], self.pos[1], 0.2], radius: 0.04 }, [210, 30, 30]);
+        Some(s)
     }
 
     fn save_state(&self) -> Option<Vec<u8>> {

@@ -431,6 +431,16 @@ impl RemoteSession {
         Ok((r.snapshot, r.state_hash))
     }
 
+    /// Frames of the copies `env_indices` (every copy if empty), drawn by
+    /// the server (`Render`): per copy, `width * height * 3` bytes of RGB,
+    /// row-major from the top-left.
+    pub async fn render(&mut self, env_indices: &[u32], width: u32, height: u32) -> Result<Vec<Vec<u8>>, Status> {
+        let req =
+            proto::RenderRequest { session_id: self.id.clone(), env_indices: env_indices.to_vec(), width, height };
+        let r = self.inner.render(req).await?.into_inner();
+        Ok(r.frames.into_iter().map(|f| f.rgb).collect())
+    }
+
     /// Steps with `[num_envs, action_dim]` actions.
     pub async fn step(&mut self, actions: &[f32]) -> Result<StepOutput, Status> {
         let r = self

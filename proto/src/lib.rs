@@ -12,7 +12,7 @@ pub mod status;
 pub use codec::{decode_f32, encode_f32};
 
 /// Protocol version spoken by this build ("MAJOR.MINOR").
-pub const PROTOCOL_VERSION: &str = "1.3";
+pub const PROTOCOL_VERSION: &str = "1.4";
 
 /// The generated `pmtg.v1` messages, server and client.
 #[allow(missing_docs, missing_debug_implementations, clippy::all)]

@@ -43,7 +43,7 @@ mod tests {
     fn domain_errors_are_client_errors_except_internal() {
         let bad = EnvError::ConfigRange { key: "v_max".into(), value: 9.0, min: 0.0, max: 1.0 };
         assert_eq!(code_of(&bad), Code::InvalidArgument);
-        assert!(is_client_error(code_of(&EnvError::NotReset { session: "s".into() })));
+        assert!(is_client_error(code_of(&EnvError::NotReset { session: "s".into(), call: "step" })));
         assert!(!is_client_error(code_of(&EnvError::Internal { session: "s".into(), message: "x".into() })));
     }
 }

@@ -60,6 +60,11 @@ pub enum ServerError {
     /// The server is shutting down and takes no new work.
     #[error("server is shutting down")]
     ShuttingDown,
+
+    /// A bug: work off the runtime that panicked outside any session (a
+    /// frame's rasterisation). Nothing was changed.
+    #[error("internal error in {what}; the session is unchanged (please report it)")]
+    Internal { what: String },
 }
 
 impl From<ServerError> for Status {
@@ -73,6 +78,7 @@ impl From<ServerError> for Status {
             ServerError::CallTimeout { .. } => Code::DeadlineExceeded,
             ServerError::TooManySessions { .. } | ServerError::TooManyRollouts { .. } => Code::ResourceExhausted,
             ServerError::ShuttingDown => Code::Unavailable,
+            ServerError::Internal { .. } => Code::Internal,
         };
         let message = e.to_string();
         tracing::debug!(?code, %message, "call refused");
@@ -90,7 +96,7 @@ mod tests {
         assert_eq!(nf.code(), Code::NotFound);
         assert!(nf.message().contains("session_id"));
         assert_eq!(Status::from(ServerError::TooManySessions { open: 2, limit: 2 }).code(), Code::ResourceExhausted);
-        let not_reset = ServerError::from(EnvError::NotReset { session: "s".into() });
+        let not_reset = ServerError::from(EnvError::NotReset { session: "s".into(), call: "step" });
         assert_eq!(Status::from(not_reset).code(), Code::FailedPrecondition);
         assert_eq!(Status::from(ServerError::ShuttingDown).code(), Code::Unavailable);
     }

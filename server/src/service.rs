@@ -97,6 +97,26 @@ impl EnvServiceImpl {
         Ok(proto::SaveSnapshotResponse { snapshot: snap.bytes, state_hash: snap.hash, env_id })
     }
 
+    async fn do_render(&self, req: proto::RenderRequest) -> Result<proto::RenderResponse, ServerError> {
+        let indices: Vec<usize> = req.env_indices.iter().map(|&i| i as usize).collect();
+        let (w, h) = (req.width, req.height);
+        // The scenes under the session's lock (cheap), the pixels off the
+        // async runtime and off the lock.
+        let scenes =
+            self.registry.with_session(&req.session_id, CallKind::Other, move |s| s.scenes(&indices, w, h)).await?;
+        let frames = tokio::task::spawn_blocking(move || {
+            scenes.iter().map(|s| pmtg_core::render::rasterize(s, w, h)).collect::<Vec<_>>()
+        })
+        .await
+        .map_err(|e| ServerError::Internal { what: format!("render: {e}") })?;
+        Ok(proto::RenderResponse {
+            frames: frames
+                .into_iter()
+                .map(|f| proto::RenderedFrame { width: f.width, height: f.height, rgb: f.rgb })
+                .collect(),
+        })
+    }
+
     async fn do_restore_snapshot(
         &self,
         req: proto::RestoreSnapshotRequest,
@@ -404,6 +424,10 @@ impl EnvService for EnvServiceImpl {
         request: Request<proto::RestoreSnapshotRequest>,
     ) -> Result<Response<proto::RestoreSnapshotResponse>, Status> {
         Ok(Response::new(self.do_restore_snapshot(request.into_inner()).await?))
+    }
+
+    async fn render(&self, request: Request<proto::RenderRequest>) -> Result<Response<proto::RenderResponse>, Status> {
+        Ok(Response::new(self.do_render(request.into_inner()).await?))
     }
 
     async fn list_suites(

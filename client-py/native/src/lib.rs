@@ -65,6 +65,7 @@ impl Channel {
             "ListSuites" => {
                 client.list_suites(decode::<proto::ListSuitesRequest>(req)?).await?.into_inner().encode_to_vec()
             }
+            "Render" => client.render(decode::<proto::RenderRequest>(req)?).await?.into_inner().encode_to_vec(),
             "RestoreSnapshot" => client
                 .restore_snapshot(decode::<proto::RestoreSnapshotRequest>(req)?)
                 .await?
@@ -191,7 +192,7 @@ impl Channel {
             rt.block_on(async {
                 match method {
                     "GetServerInfo" | "ListEnvs" | "DescribeEnv" | "SaveSnapshot" | "RestoreSnapshot"
-                    | "ListSuites" => tokio::time::timeout(deadline, Self::unary(client, method, request))
+                    | "ListSuites" | "Render" => tokio::time::timeout(deadline, Self::unary(client, method, request))
                         .await
                         .unwrap_or_else(|_| Err(Status::deadline_exceeded(format!("{method} exceeded {timeout} s")))),
                     _ => {

@@ -15,7 +15,7 @@ from . import errors
 from ._proto.pmtg.v1 import env_pb2 as pb
 from ._proto.pmtg.v1 import env_pb2_grpc as pb_grpc
 
-PROTOCOL_VERSION = "1.3"
+PROTOCOL_VERSION = "1.4"
 DEFAULT_TARGET = "127.0.0.1:50051"
 
 _AUTORESET = {
@@ -253,6 +253,27 @@ class Session:
         r = self._conn.call("SaveSnapshot", pb.SaveSnapshotRequest(session_id=self.id, env_index=int(env_index)))
         return r.snapshot, r.state_hash
 
+    def render(self, width: int = 480, height: int = 360,
+               env_indices: Sequence[int] | None = None) -> list[np.ndarray]:
+        """Frames of the copies `env_indices` (every copy when None), drawn by the
+        server (`Render`): one uint8 array [height, width, 3] (RGB) per copy.
+        The server bounds each side to [16, 1920] pixels and a call to 4 Mi
+        pixels; a size outside them is an InvalidArgumentError naming it.
+        Never changes the session."""
+        self._check_open("render")
+        for name, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 0 <= v < 2**32:
+                raise errors.InvalidArgumentError(f"{name}: {v!r} is not a frame size in pixels (an int in [16, 1920])")
+        req = pb.RenderRequest(session_id=self.id, width=int(width), height=int(height))
+        if env_indices is not None:
+            for i, e in enumerate(env_indices):
+                if isinstance(e, bool) or not isinstance(e, (int, np.integer)) or not 0 <= e < self.num_envs:
+                    raise errors.InvalidArgumentError(
+                        f"env_indices[{i}]: {e!r} is not a copy index in [0, {self.num_envs})")
+                req.env_indices.append(int(e))
+        r = self._conn.call("Render", req)
+        return [np.frombuffer(f.rgb, dtype=np.uint8).reshape(f.height, f.width, 3) for f in r.frames]
+
     def close(self) -> None:
         """Closes the session; a second close, or a server already gone, is not an error."""
         if self.closed:
@@ -277,6 +298,7 @@ _RESPONSES = {
     "ListSuites": pb.ListSuitesResponse,
     "StartEvaluation": pb.StartEvaluationResponse,
     "EvaluationStep": pb.EvaluationStepResponse,
+    "Render": pb.RenderResponse,
 }
 
 

@@ -102,6 +102,22 @@ def _in_gym_terms(e: errors.PmtgError, call: str, reset: str) -> errors.PmtgErro
     return type(e)(f"{hint} (server: {text})", e.code)
 
 
+#: Frames a second in a video of an env (its control rate: 10 ms steps).
+RENDER_FPS = 100
+#: The default frame size (pixels).
+RENDER_SIZE = (480, 360)
+
+
+def check_render_mode(render_mode: str | None, width: int, height: int) -> None:
+    """Refuses a render mode the envs do not have, and a frame size that is not a pair of ints."""
+    if render_mode not in (None, "rgb_array"):
+        raise ValueError(f"render_mode: {render_mode!r} is not supported; the envs render server-side as "
+                         "render_mode='rgb_array' (or None: no frames)")
+    for name, v in (("render_width", width), ("render_height", height)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 16 <= v <= 1920:
+            raise ValueError(f"{name}: {v!r} is not a frame size in pixels (an int in [16, 1920])")
+
+
 class _Remote:
     """Owns (or borrows) a connection and one session."""
 
@@ -139,11 +155,13 @@ class PmtgEnv(_Remote, gym.Env):
     Stepping after an episode ended, before reset, raises FailedPreconditionError.
     """
 
-    metadata: dict[str, Any] = {"render_modes": []}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
     def __init__(self, env_id: str, target: str = DEFAULT_TARGET, seed: int | None = None, *,
                  timeout: float = 30.0, connection: Connection | None = None, normalize_actions: bool = True,
-                 **config: Any):
+                 render_mode: str | None = None, render_width: int = RENDER_SIZE[0],
+                 render_height: int = RENDER_SIZE[1], **config: Any):
+        check_render_mode(render_mode, render_width, render_height)
         self._session = self._open(env_id, 1, target, seed, timeout, connection, "disabled", config)
         self.env_id = env_id
         self.pmtg_spec: EnvSpec = self._session.spec
@@ -152,11 +170,13 @@ class PmtgEnv(_Remote, gym.Env):
         self._map = ActionMap(self.pmtg_spec.action.low, self.pmtg_spec.action.high, normalize_actions)
         self.action_space = self._map.space
         self.physical_action_space = self._map.physical
-        self.render_mode = None
+        self.render_mode = render_mode
+        self.render_size = (int(render_width), int(render_height))
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.pmtg_spec.control_dt)}
         if env_id in GYM_IDS:
             # What gymnasium.make would record: check_env and wrappers read it.
             kwargs = {"env_id": env_id, "target": target, "seed": seed, "normalize_actions": normalize_actions,
-                      **config}
+                      "render_width": render_width, "render_height": render_height, **config}
             self.spec = dataclasses.replace(gym.spec(GYM_IDS[env_id]), kwargs=kwargs)
         self._keys = self.pmtg_spec.info_keys
 
@@ -181,6 +201,20 @@ class PmtgEnv(_Remote, gym.Env):
             raise _in_gym_terms(e, "env.step()", "env.reset()") from None
         return (r.observations[0], float(r.rewards[0]), bool(r.terminated[0]), bool(r.truncated[0]),
                 self._info(r.infos[0]))
+
+    def render(self) -> np.ndarray | None:
+        """With `render_mode="rgb_array"`: the current frame, drawn by the
+        server, a uint8 array [height, width, 3] (`render_width` x
+        `render_height`, 480 x 360 unless made otherwise). Without a render
+        mode: None, with Gymnasium's warning."""
+        self._check_open("env.render()")
+        if self.render_mode is None:
+            gym.logger.warn("env.render() without a render mode: make the env with render_mode='rgb_array'")
+            return None
+        try:
+            return self._session.render(*self.render_size)[0]
+        except errors.FailedPreconditionError as e:
+            raise _in_gym_terms(e, "env.render()", "env.reset()") from None
 
     def save_snapshot(self) -> bytes:
         """The env's full state (physics, TG, random streams, pushes, counters)
@@ -220,19 +254,23 @@ class PmtgVectorEnv(_Remote, VectorEnv):
 
     def __init__(self, env_id: str, num_envs: int, target: str = DEFAULT_TARGET, seed: int | None = None, *,
                  autoreset_mode: str = "next_step", timeout: float = 30.0, connection: Connection | None = None,
-                 normalize_actions: bool = True, **config: Any):
+                 normalize_actions: bool = True, render_mode: str | None = None,
+                 render_width: int = RENDER_SIZE[0], render_height: int = RENDER_SIZE[1], **config: Any):
         if autoreset_mode not in ("next_step", "same_step"):
             raise ValueError(f"autoreset_mode: {autoreset_mode!r} is not 'next_step' or 'same_step'")
+        check_render_mode(render_mode, render_width, render_height)
         self._session = self._open(env_id, num_envs, target, seed, timeout, connection, autoreset_mode, config)
         self.env_id = env_id
         self.num_envs = num_envs
         self.pmtg_spec: EnvSpec = self._session.spec
         self.config = self._session.config
         self.metadata = {
-            "render_modes": [],
+            "render_modes": ["rgb_array"],
+            "render_fps": round(1.0 / self.pmtg_spec.control_dt),
             "autoreset_mode": AutoresetMode.NEXT_STEP if autoreset_mode == "next_step" else AutoresetMode.SAME_STEP,
         }
-        self.render_mode = None
+        self.render_mode = render_mode
+        self.render_size = (int(render_width), int(render_height))
         self.single_observation_space = box(self.pmtg_spec.observation.low, self.pmtg_spec.observation.high)
         self._map = ActionMap(self.pmtg_spec.action.low, self.pmtg_spec.action.high, normalize_actions)
         self.single_action_space = self._map.space
@@ -286,6 +324,18 @@ class PmtgVectorEnv(_Remote, VectorEnv):
                 infos["final_obs"], infos["_final_obs"] = final_obs, ended
                 infos["final_info"], infos["_final_info"] = self._infos(r.final_infos, ended), ended
         return r.observations, r.rewards.astype(np.float64), r.terminated, r.truncated, infos
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """With `render_mode="rgb_array"`: one frame per copy (uint8 [height,
+        width, 3]), all drawn by the server in one call; else None."""
+        self._check_open("envs.render()")
+        if self.render_mode is None:
+            gym.logger.warn("envs.render() without a render mode: make the envs with render_mode='rgb_array'")
+            return None
+        try:
+            return tuple(self._session.render(*self.render_size))
+        except errors.FailedPreconditionError as e:
+            raise _in_gym_terms(e, "envs.render()", "envs.reset()") from None
 
     def close_extras(self, **kwargs: Any) -> None:
         self._close_remote()

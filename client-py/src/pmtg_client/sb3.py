@@ -8,6 +8,7 @@ imports stable_baselines3 (and so torch); the rest of pmtg_client does not.
 """
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -15,7 +16,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from .connection import DEFAULT_TARGET, Connection, as_actions
-from .env import ActionMap, _Remote, box, episode_configs, info_dict
+from .env import RENDER_SIZE, ActionMap, _Remote, box, check_render_mode, episode_configs, info_dict
 
 
 class PmtgSB3VecEnv(_Remote, VecEnv):
@@ -23,18 +24,23 @@ class PmtgSB3VecEnv(_Remote, VecEnv):
 
     def __init__(self, env_id: str, num_envs: int, target: str = DEFAULT_TARGET, seed: int | None = None, *,
                  timeout: float = 30.0, connection: Connection | None = None, normalize_actions: bool = True,
-                 **config: Any):
+                 render_mode: str | None = None, render_width: int = RENDER_SIZE[0],
+                 render_height: int = RENDER_SIZE[1], **config: Any):
+        check_render_mode(render_mode, render_width, render_height)
         self._session = self._open(env_id, num_envs, target, seed, timeout, connection, "same_step", config)
         self.env_id = env_id
         self.pmtg_spec = self._session.spec
         self.config = self._session.config
-        self.render_mode = None
+        self.render_mode = render_mode
+        self.render_size = (int(render_width), int(render_height))
         self._keys = self.pmtg_spec.info_keys
         self._actions: np.ndarray | None = None
         self._map = ActionMap(self.pmtg_spec.action.low, self.pmtg_spec.action.high, normalize_actions)
         self.physical_action_space = self._map.physical
         super().__init__(num_envs, box(self.pmtg_spec.observation.low, self.pmtg_spec.observation.high),
                          self._map.space)
+        # SB3's VecEnv sets metadata["render_modes"] from render_mode; videos read the rate.
+        self.metadata["render_fps"] = round(1.0 / self.pmtg_spec.control_dt)
 
     def _info_dicts(self, table: np.ndarray) -> list[dict[str, Any]]:
         return [info_dict(self._keys, row) for row in table]
@@ -98,4 +104,10 @@ class PmtgSB3VecEnv(_Remote, VecEnv):
         return [False for _ in self._indices(indices)]
 
     def get_images(self) -> Iterable[np.ndarray | None]:
-        return [None for _ in range(self.num_envs)]
+        """One server-drawn frame per env with `render_mode="rgb_array"` (what
+        SB3's `render()` tiles and `VecVideoRecorder` records), else Nones."""
+        if self.render_mode != "rgb_array":
+            warnings.warn(f"get_images(): render_mode is {self.render_mode!r}; make the VecEnv with "
+                          "render_mode='rgb_array' for frames", stacklevel=2)
+            return [None for _ in range(self.num_envs)]
+        return self._session.render(*self.render_size)

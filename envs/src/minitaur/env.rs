@@ -33,6 +33,7 @@ use pmtg_core::config::Config;
 use pmtg_core::env::{Env, Transition};
 use pmtg_core::error::EnvError;
 use pmtg_core::pmtg::PmtgLayer;
+use pmtg_core::render::{Camera, Projection, Scene, Shape};
 use pmtg_core::rng::Rng;
 use pmtg_core::snapshot::{Reader, Writer, bad};
 use pmtg_core::spec::{EnvSpec, TensorSpec};
@@ -40,7 +41,7 @@ use pmtg_core::tg::{self, LegTg, LegTgConstants, LegTgParams, TrajectoryGenerato
 
 use super::info::{self, Moment, StepRecord};
 use super::leg;
-use super::robot::{Robot, RobotConfig};
+use super::robot::{RenderParts, Robot, RobotConfig};
 use super::settings::Settings;
 use super::task::{Push, push_at};
 
@@ -280,6 +281,64 @@ impl Minitaur {
     }
 }
 
+/// Metres of push arrow per newton.
+const ARROW_PER_NEWTON: f64 = 0.005;
+
+/// A frame of the robot: a camera that follows the chassis from the right
+/// and a little behind, a checkerboard of 0.25 m tiles, the chassis (body
+/// and side rails), per leg its motor drum, upper links, lower links and
+/// feet, and the push arrow (pointing at the chassis centre) while one acts.
+pub fn scene(parts: &RenderParts, push: [f64; 3]) -> Scene {
+    use pmtg_core::render::rotate;
+    let (c, q) = parts.chassis;
+    let target = [c[0], c[1], 0.12];
+    let camera = Camera {
+        eye: [target[0] - 0.45, target[1] - 1.05, target[2] + 0.38],
+        target,
+        up: [0.0, 0.0, 1.0],
+        projection: Projection::Perspective { fov_y_deg: 40.0 },
+    };
+    let mut s = Scene::new(camera, [205, 222, 240]);
+    s.add(
+        Shape::Checker { center: [c[0], c[1]], z: 0.0, tile: 0.25, tiles_each_way: 12, other: [185, 190, 195] },
+        [238, 238, 238],
+    );
+    let at = |local: [f64; 3]| {
+        let r = rotate(q, local);
+        [c[0] + r[0], c[1] + r[1], c[2] + r[2]]
+    };
+    s.add(Shape::Box { center: c, rotation: q, half: [0.15, 0.05, 0.035] }, [70, 72, 82]);
+    for side in [1.0, -1.0] {
+        for (y, z) in [(0.065, -0.003), (0.135, 0.003)] {
+            s.add(
+                Shape::Box { center: at([0.0, side * y, z]), rotation: q, half: [0.17, 0.005, 0.02] },
+                [150, 152, 160],
+            );
+        }
+    }
+    for l in 0..4 {
+        let (a, b) = (parts.hips[2 * l], parts.hips[2 * l + 1]);
+        let axis = rotate(q, [0.0, 1.0, 0.0]);
+        let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0, (a[2] + b[2]) / 2.0];
+        let end = |k: f64| [mid[0] + k * axis[0], mid[1] + k * axis[1], mid[2] + k * axis[2]];
+        s.add(Shape::Cylinder { a: end(-0.022), b: end(0.022), radius: 0.038 }, [45, 45, 50]);
+    }
+    for i in 0..8 {
+        let (hip, knee, foot) = (parts.hips[i], parts.knees[i], parts.feet[i]);
+        s.add(Shape::Cylinder { a: hip, b: knee, radius: 0.008 }, [205, 80, 45]);
+        s.add(Shape::Sphere { center: knee, radius: 0.009 }, [205, 80, 45]);
+        s.add(Shape::Cylinder { a: knee, b: foot, radius: 0.0065 }, [60, 115, 195]);
+        s.add(Shape::Sphere { center: foot, radius: 0.0095 }, [25, 25, 30]);
+    }
+    let len = (push[0] * push[0] + push[1] * push[1] + push[2] * push[2]).sqrt();
+    if len > 0.0 {
+        let k = ARROW_PER_NEWTON.max(0.06 / len);
+        let from = [c[0] - k * push[0], c[1] - k * push[1], c[2] - k * push[2]];
+        s.arrow(from, c, 0.008, [225, 40, 190]);
+    }
+    s
+}
+
 impl Env for Minitaur {
     fn spec(&self) -> &EnvSpec {
         &self.spec
@@ -349,6 +408,10 @@ impl Env for Minitaur {
         self.observe(rng, obs);
         self.write_info(info, &StepRecord { u, params, speed, push, fell, error: false });
         Transition { reward: reward as f32, terminated: fell, truncated: truncated && !fell }
+    }
+
+    fn scene(&self) -> Option<Scene> {
+        Some(scene(&self.robot.render_parts(), push_at(&self.pushes, self.time)))
     }
 
     fn save_state(&self) -> Option<Vec<u8>> {

@@ -287,6 +287,17 @@ fn upper_mass_properties(dir: f32, rotor: (f32, f32), scale: f32) -> MassPropert
     MassProperties::new(Vector::new(c, 0.0, 0.0), (m_r + m_l) * scale, inertia * scale)
 }
 
+/// The robot's parts a frame draws ([`Robot::render_parts`]), world frame (m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderParts {
+    /// Chassis centre and orientation quaternion `[x, y, z, w]`.
+    pub chassis: ([f64; 3], [f64; 4]),
+    /// Per motor (motor order), its hip axis point, knee and foot point.
+    pub hips: [[f64; 3]; 8],
+    pub knees: [[f64; 3]; 8],
+    pub feet: [[f64; 3]; 8],
+}
+
 /// The reference's collision boxes, in the chassis frame at the initial pose
 /// (read back from PyBullet, `reference/`): the side rails' inner and outer
 /// plates (0.34 x 0.01 x 0.04 m, centred at these |y|, z), and the upper
@@ -821,6 +832,21 @@ impl Robot {
     /// World position of motor `i`'s lower-link foot anchor.
     fn foot_anchor_world(&self, i: usize) -> Vector {
         self.body(self.lowers[i]).position().transform_point(self.foot_anchor[i])
+    }
+
+    /// What a frame draws, in world coordinates: the chassis pose
+    /// (position, quaternion `[x, y, z, w]`) and per motor (motor order) its
+    /// hip, knee and foot point.
+    pub fn render_parts(&self) -> RenderParts {
+        let v = |p: Vector| [p.x, p.y, p.z].map(f64::from);
+        let c = self.body(self.chassis);
+        let q = *c.rotation();
+        RenderParts {
+            chassis: (v(c.translation()), [q.x, q.y, q.z, q.w].map(f64::from)),
+            hips: self.uppers.map(|h| v(self.body(h).translation())),
+            knees: self.lowers.map(|h| v(self.body(h).translation())),
+            feet: std::array::from_fn(|i| v(self.foot_anchor_world(i))),
+        }
     }
 
     /// Per leg, the distance between the two lower links' foot points (m):

@@ -32,6 +32,72 @@ struct Args {
     /// Envs in the batched session.
     #[arg(long, default_value_t = 64)]
     batch: usize,
+    /// Measure the cost of a frame (the Render rpc) instead: this many frames
+    /// per size, in-process and through the server.
+    #[arg(long)]
+    frames: Option<usize>,
+}
+
+/// Frame sizes the render benchmark draws.
+const FRAME_SIZES: [(u32, u32); 3] = [(84, 84), (480, 360), (1280, 720)];
+
+/// Milliseconds per frame of `env` (zero action, one frame per control step
+/// so the scene moves), in-process: the scene and the pixels.
+fn render_in_process(env: &str, frames: usize, (w, h): (u32, u32)) -> (f64, f64) {
+    let catalog = pmtg_envs::catalog();
+    let kind = catalog.get(env).expect("known env");
+    let mut s =
+        Session::new("bench", kind.as_ref(), &Overrides::new(), vec![1], AutoresetMode::NextStep).expect("session");
+    s.reset(&SeedSpec::Continue, None).expect("reset");
+    let zero = vec![0.0f32; s.spec().action.dim()];
+    let (mut scene_t, mut pixel_t) = (Duration::ZERO, Duration::ZERO);
+    for _ in 0..frames {
+        s.step(&zero).expect("step");
+        let t = Instant::now();
+        let scenes = s.scenes(&[], w, h).expect("scene");
+        scene_t += t.elapsed();
+        let t = Instant::now();
+        std::hint::black_box(pmtg_core::render::rasterize(&scenes[0], w, h));
+        pixel_t += t.elapsed();
+    }
+    let ms = |d: Duration| d.as_secs_f64() * 1e3 / frames as f64;
+    (ms(scene_t), ms(pixel_t))
+}
+
+/// Milliseconds per Render call of one copy through the server (the step
+/// between frames not counted).
+async fn render_remote(client: &Client, env: &str, frames: usize, (w, h): (u32, u32)) -> f64 {
+    let mut s =
+        client.create(env, &Overrides::new(), 1, &SeedSpec::Base(1), AutoresetMode::NextStep).await.expect("create");
+    s.reset(&SeedSpec::Continue, None).await.expect("reset");
+    let zero = vec![0.0f32; s.spec().action.dim()];
+    let mut total = Duration::ZERO;
+    for _ in 0..frames {
+        s.step(&zero).await.expect("step");
+        let t = Instant::now();
+        std::hint::black_box(s.render(&[], w, h).await.expect("render"));
+        total += t.elapsed();
+    }
+    total.as_secs_f64() * 1e3 / frames as f64
+}
+
+#[allow(clippy::print_stdout)]
+fn render_bench(args: &Args, frames: usize) {
+    let env = args.env.as_str();
+    println!("pmtg-bench --frames: {env}, {frames} frames per size (ms per frame)");
+    let server_rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("rt");
+    let (target, _stop) = pmtg_server::target_or_local(&server_rt, args.target.as_deref(), ServerConfig::default())
+        .expect("bind 127.0.0.1:0");
+    let client_rt = tokio::runtime::Builder::new_current_thread().enable_all().build().expect("rt");
+    let client = client_rt.block_on(Client::connect(&target)).expect("connect");
+    for size in FRAME_SIZES {
+        let (scene, pixels) = render_in_process(env, frames, size);
+        let remote = client_rt.block_on(render_remote(&client, env, frames, size));
+        println!(
+            "{:>4} x {:<4}  in-process: scene {scene:>7.3} ms + pixels {pixels:>7.3} ms   Render rpc (Rust client): {remote:>7.3} ms",
+            size.0, size.1
+        );
+    }
 }
 
 fn actions(env: &str, n: usize, rows: usize) -> Vec<Vec<f32>> {
@@ -129,6 +195,10 @@ async fn stream(client: &Client, env: &str, steps: usize, envs: usize) -> Stats 
 #[allow(clippy::print_stdout)]
 fn main() {
     let args = Args::parse();
+    if let Some(frames) = args.frames {
+        render_bench(&args, frames.max(1));
+        return;
+    }
     let batch_steps = (args.steps / 8).max(100);
     let env = args.env.as_str();
     println!(

@@ -594,3 +594,31 @@ class EvaluationStepResponse(_message.Message):
     finished: bool
     report_json: str
     def __init__(self, observation: _Optional[bytes] = ..., reward: _Optional[float] = ..., episode_index: _Optional[int] = ..., ended: _Optional[_Union[EpisodeMetrics, _Mapping]] = ..., finished: _Optional[bool] = ..., report_json: _Optional[str] = ...) -> None: ...
+
+class RenderRequest(_message.Message):
+    __slots__ = ("session_id", "env_indices", "width", "height")
+    SESSION_ID_FIELD_NUMBER: _ClassVar[int]
+    ENV_INDICES_FIELD_NUMBER: _ClassVar[int]
+    WIDTH_FIELD_NUMBER: _ClassVar[int]
+    HEIGHT_FIELD_NUMBER: _ClassVar[int]
+    session_id: str
+    env_indices: _containers.RepeatedScalarFieldContainer[int]
+    width: int
+    height: int
+    def __init__(self, session_id: _Optional[str] = ..., env_indices: _Optional[_Iterable[int]] = ..., width: _Optional[int] = ..., height: _Optional[int] = ...) -> None: ...
+
+class RenderedFrame(_message.Message):
+    __slots__ = ("width", "height", "rgb")
+    WIDTH_FIELD_NUMBER: _ClassVar[int]
+    HEIGHT_FIELD_NUMBER: _ClassVar[int]
+    RGB_FIELD_NUMBER: _ClassVar[int]
+    width: int
+    height: int
+    rgb: bytes
+    def __init__(self, width: _Optional[int] = ..., height: _Optional[int] = ..., rgb: _Optional[bytes] = ...) -> None: ...
+
+class RenderResponse(_message.Message):
+    __slots__ = ("frames",)
+    FRAMES_FIELD_NUMBER: _ClassVar[int]
+    frames: _containers.RepeatedCompositeFieldContainer[RenderedFrame]
+    def __init__(self, frames: _Optional[_Iterable[_Union[RenderedFrame, _Mapping]]] = ...) -> None: ...

@@ -105,6 +105,11 @@ class EnvServiceStub:
                 request_serializer=pmtg_dot_v1_dot_env__pb2.EvaluationStepRequest.SerializeToString,
                 response_deserializer=pmtg_dot_v1_dot_env__pb2.EvaluationStepResponse.FromString,
                 _registered_method=True)
+        self.Render = channel.unary_unary(
+                '/pmtg.v1.EnvService/Render',
+                request_serializer=pmtg_dot_v1_dot_env__pb2.RenderRequest.SerializeToString,
+                response_deserializer=pmtg_dot_v1_dot_env__pb2.RenderResponse.FromString,
+                _registered_method=True)
 
 
 class EnvServiceServicer:
@@ -244,6 +249,21 @@ class EnvServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def Render(self, request, context):
+        """Draws frames of a session's env copies on the server, without a display
+        or a GPU (protocol 1.4): RGB8, of the size the client asks for. The
+        Minitaur: a 3D view that follows the robot (chassis, links, feet, the
+        push arrow while one acts) over a checkerboard; the figure-eight: the
+        target curve, the TG's curve and the point, from above. Never changes
+        the session. A size outside [16, 1920] pixels a side, more than 4 Mi
+        pixels in one response, or an index past num_envs is INVALID_ARGUMENT
+        naming the field and the bound; before the first reset,
+        FAILED_PRECONDITION.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_EnvServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -316,6 +336,11 @@ def add_EnvServiceServicer_to_server(servicer, server):
                     servicer.EvaluationStep,
                     request_deserializer=pmtg_dot_v1_dot_env__pb2.EvaluationStepRequest.FromString,
                     response_serializer=pmtg_dot_v1_dot_env__pb2.EvaluationStepResponse.SerializeToString,
+            ),
+            'Render': grpc.unary_unary_rpc_method_handler(
+                    servicer.Render,
+                    request_deserializer=pmtg_dot_v1_dot_env__pb2.RenderRequest.FromString,
+                    response_serializer=pmtg_dot_v1_dot_env__pb2.RenderResponse.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -697,6 +722,33 @@ class EnvService:
             '/pmtg.v1.EnvService/EvaluationStep',
             pmtg_dot_v1_dot_env__pb2.EvaluationStepRequest.SerializeToString,
             pmtg_dot_v1_dot_env__pb2.EvaluationStepResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def Render(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/pmtg.v1.EnvService/Render',
+            pmtg_dot_v1_dot_env__pb2.RenderRequest.SerializeToString,
+            pmtg_dot_v1_dot_env__pb2.RenderResponse.FromString,
             options,
             channel_credentials,
             insecure,
