@@ -76,6 +76,17 @@ venv_at .venv
 t0=$(date +%s)
 pip_install .venv/bin/python -m pip install "./client-py[test]" ./client-py/native
 echo "install with the native transport: $(( $(date +%s) - t0 )) s"
+# The browser-replay test opens the page in Debian's headless chromium
+# (WebGL in software, SwiftShader); about 1 min to install on a fresh
+# machine. PMTG_SKIP_BROWSER=1 skips the install, and the test then skips.
+if [ "${PMTG_SKIP_BROWSER:-0}" != "1" ]; then
+  step "chromium for the browser-replay test (Debian's chromium)"
+  if ! command -v chromium >/dev/null; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium
+  fi
+  chromium --version
+  export PMTG_REQUIRE_CHROMIUM=1
+fi
 step "pytest (client-py, transport=native)"
 (cd client-py && PMTG_TRANSPORT=native ../.venv/bin/python -m pytest -q -p no:cacheprovider)
 

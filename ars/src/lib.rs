@@ -10,5 +10,6 @@ pub mod backend;
 pub mod commands;
 pub mod plot;
 pub mod policy;
+pub mod replay;
 pub mod tgopt;
 pub mod trainer;

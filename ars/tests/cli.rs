@@ -101,3 +101,29 @@ fn stop_resume_eval(tag: &str, policy: &[&str]) -> serde_json::Value {
     std::fs::remove_dir_all(&tmp).unwrap();
     file
 }
+
+#[test]
+fn eval_html_writes_a_self_contained_replay() {
+    let tmp = std::env::temp_dir().join(format!("pmtg-ars-cli-html-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let policy = root.join("docs/results/minitaur-walk-pmtg-tg25-seed1.best-policy.json");
+    let html = tmp.join("walk.html");
+    let out = ars(&[
+        "eval",
+        "--policy",
+        policy.to_str().unwrap(),
+        "--config",
+        "episode_seconds=1.0",
+        "--summary-only",
+        "--out",
+        tmp.to_str().unwrap(),
+        "--html",
+        html.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(page.contains("\"rows_b64\":\"") && page.contains("const t=\"170\"") && page.contains("pose_chassis_px"));
+    assert!(!page.contains("<script src") && page.len() > 600_000, "{} bytes", page.len());
+    let _ = std::fs::remove_dir_all(&tmp);
+}

@@ -41,6 +41,10 @@ pub struct EvalArgs {
     /// Write summary.json and trace.csv only (no figures, no animation).
     #[arg(long)]
     pub summary_only: bool,
+    /// Minitaur: also write the episode as one self-contained HTML replay
+    /// (3D, play/pause, scrubbing, plots; opens offline in a browser).
+    #[arg(long, value_name = "FILE")]
+    pub html: Option<PathBuf>,
     /// Extra config override `KEY=VALUE` for the episode (repeatable), e.g.
     /// a model option; the policy's own config otherwise.
     #[arg(long = "config", value_name = "KEY=VALUE")]
@@ -61,7 +65,10 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
     }
     // Body poses for the animation (info only: the policy's specs do not change).
     parse_overrides(&a.config, "--config", &mut overrides)?;
-    let animate = p.env == "minitaur" && !a.summary_only;
+    if a.html.is_some() && p.env != "minitaur" {
+        return Err(format!("--html: the replay draws the Minitaur; {} is a {} policy", a.policy.display(), p.env));
+    }
+    let animate = p.env == "minitaur" && (!a.summary_only || a.html.is_some());
     if animate {
         overrides.insert("info_body_poses".into(), Value::Flag(true));
     }
@@ -83,6 +90,11 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
     let col = |k: &str| {
         keys.iter().position(|x| x == k).map(|i| rows.iter().map(|row| f64::from(row[i])).collect::<Vec<f64>>())
     };
+    if let Some(out) = &a.html {
+        let title = format!("{} (seed {})", a.policy.display(), a.seed);
+        crate::replay::write(out, keys, rows, b.spec().control_dt, &title)?;
+        say(&format!("wrote the replay {}", out.display()));
+    }
     if a.summary_only {
         let summary = serde_json::to_string_pretty(&e).map_err(|e| e.to_string())?;
         write_atomic(&a.out.join("summary.json"), summary.as_bytes())?;

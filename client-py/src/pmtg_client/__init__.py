@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from . import errors
+from . import errors, replay
 from .config import randomize_config
 from .connection import DEFAULT_TARGET, PROTOCOL_VERSION, Connection, EnvInfo, EnvSpec, Session, StepResult
 from .evaluation import Evaluation, EvaluationReport, SuiteInfo, evaluate, evaluate_model, example_policy, verify_report
