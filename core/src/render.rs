@@ -286,12 +286,15 @@ impl View {
         }
     }
 
-    /// Clips a camera-space polygon against the near plane (perspective only).
-    fn clip(&self, poly: &[V3]) -> Vec<V3> {
+    /// Clips a camera-space polygon (at most 4 corners) against the near
+    /// plane (perspective only); at most 5 corners come back.
+    fn clip(&self, poly: &[V3]) -> Poly {
+        let mut out = Poly { v: [[0.0; 3]; 6], n: 0 };
         if !self.perspective() {
-            return poly.to_vec();
+            out.v[..poly.len()].copy_from_slice(poly);
+            out.n = poly.len();
+            return out;
         }
-        let mut out = Vec::with_capacity(poly.len() + 2);
         for (i, &a) in poly.iter().enumerate() {
             let b = poly[(i + 1) % poly.len()];
             let (ina, inb) = (a[2] >= NEAR, b[2] >= NEAR);
@@ -304,6 +307,22 @@ impl View {
             }
         }
         out
+    }
+}
+
+/// A clipped polygon, on the stack (one per triangle drawn).
+struct Poly {
+    v: [V3; 6],
+    n: usize,
+}
+
+impl Poly {
+    fn push(&mut self, p: V3) {
+        self.v[self.n] = p;
+        self.n += 1;
+    }
+    fn points(&self) -> &[V3] {
+        &self.v[..self.n]
     }
 }
 
@@ -328,9 +347,32 @@ impl Canvas {
         let x1 = (max(0).ceil().min(self.w as f64)) as usize;
         let y1 = (max(1).ceil().min(self.h as f64)) as usize;
         let edge = |a: [f64; 3], b: [f64; 3], x: f64, y: f64| (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]);
+        // Per row, each barycentric weight is linear in x: only the span where
+        // all three can be >= 0 (widened by a pixel each way; the exact test
+        // below decides) is scanned, not the whole bounding box.
+        let slope = |a: [f64; 3], b: [f64; 3]| -(b[1] - a[1]) / area;
+        let (a0, a1) = (slope(p[1], p[2]), slope(p[2], p[0]));
+        let a2 = -(a0 + a1);
         for y in y0..y1 {
             let py = y as f64 + 0.5;
-            for x in x0..x1 {
+            let (c0, c1) = (edge(p[1], p[2], 0.0, py) / area, edge(p[2], p[0], 0.0, py) / area);
+            let c2 = 1.0 - c0 - c1;
+            let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+            for (a, c) in [(a0, c0), (a1, c1), (a2, c2)] {
+                if a > 0.0 {
+                    lo = lo.max(-c / a);
+                } else if a < 0.0 {
+                    hi = hi.min(-c / a);
+                } else if c < 0.0 {
+                    hi = f64::NEG_INFINITY;
+                }
+            }
+            if lo.is_nan() || hi.is_nan() || lo > hi {
+                continue;
+            }
+            let from = ((lo - 1.5).floor().max(x0 as f64)) as usize;
+            let to = ((hi + 1.5).ceil().min(x1 as f64)) as usize;
+            for x in from..to.max(from) {
                 let px = x as f64 + 0.5;
                 let w0 = edge(p[1], p[2], px, py) / area;
                 let w1 = edge(p[2], p[0], px, py) / area;
@@ -370,20 +412,24 @@ pub fn rasterize(scene: &Scene, width: u32, height: u32) -> Frame {
         tessellate(item, &mut tris);
         for (t, color) in &tris {
             let color = shade(*color, cross(sub(t[1], t[0]), sub(t[2], t[0])));
-            let cam: Vec<V3> = t.iter().map(|&p| view.to_camera(p)).collect();
+            let cam = t.map(|p| view.to_camera(p));
             let poly = view.clip(&cam);
-            if poly.len() < 3 {
+            if poly.n < 3 {
                 continue;
             }
-            let s: Vec<[f64; 3]> = poly.iter().map(|&c| view.project(c)).collect();
-            for k in 1..s.len() - 1 {
+            let mut s = [[0.0; 3]; 6];
+            for (s, &c) in s.iter_mut().zip(poly.points()) {
+                *s = view.project(c);
+            }
+            for k in 1..poly.n - 1 {
                 canvas.triangle([s[0], s[k], s[k + 1]], color);
             }
         }
         if let Shape::Polyline { points, width_px } = &item.shape {
             for seg in points.windows(2) {
-                let cam = view.clip(&[view.to_camera(seg[0]), view.to_camera(seg[1])]);
+                let clipped = view.clip(&[view.to_camera(seg[0]), view.to_camera(seg[1])]);
                 // A segment clipped to the near plane comes back as two or three points.
+                let cam = clipped.points();
                 if cam.len() < 2 {
                     continue;
                 }
@@ -461,6 +507,59 @@ mod tests {
         assert!(f.rgb[..80 * 3].chunks(3).all(|p| p == [10, 20, 30]));
         assert!(f.rgb[59 * 80 * 3..].chunks(3).all(|p| p != [10, 20, 30]));
         assert_eq!(f, rasterize(&s, 80, 60));
+    }
+
+    /// The plain bounding-box scan the row spans must agree with, pixel for pixel.
+    fn brute_triangle(c: &mut Canvas, p: [[f64; 3]; 3], color: Rgb) {
+        let area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
+        if area.abs() < 1e-12 || !area.is_finite() {
+            return;
+        }
+        let edge = |a: [f64; 3], b: [f64; 3], x: f64, y: f64| (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]);
+        for y in 0..c.h {
+            for x in 0..c.w {
+                let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+                let w0 = edge(p[1], p[2], px, py) / area;
+                let w1 = edge(p[2], p[0], px, py) / area;
+                let w2 = 1.0 - w0 - w1;
+                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                    continue;
+                }
+                let z = w0 * p[0][2] + w1 * p[1][2] + w2 * p[2][2];
+                let i = y * c.w + x;
+                if z > c.depth[i] {
+                    c.depth[i] = z;
+                    c.rgb[3 * i..3 * i + 3].copy_from_slice(&color);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_row_spans_fill_exactly_the_pixels_the_full_scan_fills() {
+        let mut rng = crate::rng::Rng::new(3);
+        let (w, h) = (61, 47);
+        let blank = || Canvas { w, h, rgb: vec![0; w * h * 3], depth: vec![f64::NEG_INFINITY; w * h] };
+        let (mut fast, mut slow) = (blank(), blank());
+        for k in 0..400u32 {
+            // Small, large, thin and off-screen triangles, both windings.
+            let s = [2.0, 30.0, 200.0][k as usize % 3];
+            let v = |rng: &mut crate::rng::Rng| [rng.range(-20.0, 80.0), rng.range(-20.0, 70.0), rng.range(0.0, 1.0)];
+            let a = v(&mut rng);
+            let p = [
+                a,
+                [a[0] + rng.range(-s, s), a[1] + rng.range(-s, s), a[2]],
+                [
+                    a[0] + rng.range(-s, s),
+                    a[1] + rng.range(-1.0, 1.0) * if k % 7 == 0 { 0.01 } else { s },
+                    rng.range(0.0, 1.0),
+                ],
+            ];
+            let color = [(k % 251) as u8, (k / 3 % 251) as u8, 7];
+            fast.triangle(p, color);
+            brute_triangle(&mut slow, p, color);
+        }
+        assert_eq!(fast.rgb, slow.rgb);
     }
 
     #[test]
