@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# Each step says when it starts (minutes since the start); about 30 minutes
+# Each step says when it starts (minutes since the start); about 35-40 minutes
 # on a fresh 2-core machine, most of it first builds (README.md).
 T0=$(date +%s)
 step() { printf '\n==> [%s min] %s\n' "$(( ($(date +%s) - T0) / 60 ))" "$*"; }
