@@ -333,6 +333,11 @@ struct Canvas {
     depth: Vec<f64>,
 }
 
+/// Twice the signed area of the screen triangle `a`, `b`, `(x, y)`.
+fn edge(a: [f64; 3], b: [f64; 3], x: f64, y: f64) -> f64 {
+    (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0])
+}
+
 impl Canvas {
     /// Fills the screen triangle `p` (x, y, depth key) with `color`, depth-tested.
     fn triangle(&mut self, p: [[f64; 3]; 3], color: Rgb) {
@@ -346,7 +351,6 @@ impl Canvas {
         let y0 = min(1).floor().max(0.0) as usize;
         let x1 = (max(0).ceil().min(self.w as f64)) as usize;
         let y1 = (max(1).ceil().min(self.h as f64)) as usize;
-        let edge = |a: [f64; 3], b: [f64; 3], x: f64, y: f64| (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]);
         // Per row, each barycentric weight is linear in x: only the span where
         // all three can be >= 0 (widened by a pixel each way; the exact test
         // below decides) is scanned, not the whole bounding box.
@@ -373,20 +377,27 @@ impl Canvas {
             let from = ((lo - 1.5).floor().max(x0 as f64)) as usize;
             let to = ((hi + 1.5).ceil().min(x1 as f64)) as usize;
             for x in from..to.max(from) {
-                let px = x as f64 + 0.5;
-                let w0 = edge(p[1], p[2], px, py) / area;
-                let w1 = edge(p[2], p[0], px, py) / area;
-                let w2 = 1.0 - w0 - w1;
-                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
-                    continue;
-                }
-                let z = w0 * p[0][2] + w1 * p[1][2] + w2 * p[2][2];
-                let i = y * self.w + x;
-                if z > self.depth[i] {
-                    self.depth[i] = z;
-                    self.rgb[3 * i..3 * i + 3].copy_from_slice(&color);
-                }
+                self.pixel(&p, area, x, y, color);
             }
+        }
+    }
+
+    /// The exact coverage test and depth test of pixel `(x, y)` for the
+    /// screen triangle `p` of signed area `area`: the one decision both the
+    /// row-span scan and a full scan make.
+    fn pixel(&mut self, p: &[[f64; 3]; 3], area: f64, x: usize, y: usize, color: Rgb) {
+        let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+        let w0 = edge(p[1], p[2], px, py) / area;
+        let w1 = edge(p[2], p[0], px, py) / area;
+        let w2 = 1.0 - w0 - w1;
+        if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+            return;
+        }
+        let z = w0 * p[0][2] + w1 * p[1][2] + w2 * p[2][2];
+        let i = y * self.w + x;
+        if z > self.depth[i] {
+            self.depth[i] = z;
+            self.rgb[3 * i..3 * i + 3].copy_from_slice(&color);
         }
     }
 }
@@ -509,28 +520,15 @@ mod tests {
         assert_eq!(f, rasterize(&s, 80, 60));
     }
 
-    /// The plain bounding-box scan the row spans must agree with, pixel for pixel.
+    /// A scan of every pixel, which the row spans must agree with, pixel for pixel.
     fn brute_triangle(c: &mut Canvas, p: [[f64; 3]; 3], color: Rgb) {
         let area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
         if area.abs() < 1e-12 || !area.is_finite() {
             return;
         }
-        let edge = |a: [f64; 3], b: [f64; 3], x: f64, y: f64| (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]);
         for y in 0..c.h {
             for x in 0..c.w {
-                let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
-                let w0 = edge(p[1], p[2], px, py) / area;
-                let w1 = edge(p[2], p[0], px, py) / area;
-                let w2 = 1.0 - w0 - w1;
-                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
-                    continue;
-                }
-                let z = w0 * p[0][2] + w1 * p[1][2] + w2 * p[2][2];
-                let i = y * c.w + x;
-                if z > c.depth[i] {
-                    c.depth[i] = z;
-                    c.rgb[3 * i..3 * i + 3].copy_from_slice(&color);
-                }
+                c.pixel(&p, area, x, y, color);
             }
         }
     }
