@@ -129,13 +129,21 @@ pub fn run(suite: &str, policy: &SuitePolicy, target: Option<&str>, report: &Pat
     Ok(())
 }
 
+/// A client of the server at `target` and the suites it runs, with errors naming `--target`.
+async fn connect_and_list(
+    target: &str,
+) -> Result<(pmtg_proto::client::Client, Vec<pmtg_proto::proto::SuiteInfo>), String> {
+    let c = pmtg_proto::client::Client::connect(target)
+        .await
+        .map_err(|e| format!("--target {target}: cannot connect: {e}"))?;
+    let suites = c.list_suites().await.map_err(|e| format!("--target {target}: ListSuites: {}", e.message()))?;
+    Ok((c, suites))
+}
+
 fn remote(suite: &str, policy: &SuitePolicy, target: &str, client: &str) -> Result<String, String> {
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| e.to_string())?;
     rt.block_on(async {
-        let c = pmtg_proto::client::Client::connect(target)
-            .await
-            .map_err(|e| format!("--target {target}: cannot connect: {e}"))?;
-        let suites = c.list_suites().await.map_err(|e| format!("--target {target}: ListSuites: {}", e.message()))?;
+        let (c, suites) = connect_and_list(target).await?;
         let info = suites.iter().find(|s| s.id == suite).ok_or_else(|| {
             format!(
                 "--suite {suite:?}: the server at {target} runs {:?}",
@@ -210,10 +218,7 @@ pub fn list(target: Option<&str>) -> Result<(), String> {
         Some(t) => {
             let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| e.to_string())?;
             rt.block_on(async {
-                let c = pmtg_proto::client::Client::connect(t)
-                    .await
-                    .map_err(|e| format!("--target {t}: cannot connect: {e}"))?;
-                let s = c.list_suites().await.map_err(|e| format!("--target {t}: ListSuites: {}", e.message()))?;
+                let (_, s) = connect_and_list(t).await?;
                 Ok::<_, String>(s.into_iter().map(|s| (s.id, s.env_id, s.episodes, s.description)).collect())
             })?
         }
