@@ -63,13 +63,13 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
     if let Some(on) = a.pushes {
         overrides.insert("pushes".into(), Value::Flag(on));
     }
-    // Body poses for the animation (info only: the policy's specs do not change).
     parse_overrides(&a.config, "--config", &mut overrides)?;
     if a.html.is_some() && p.env != "minitaur" {
         return Err(format!("--html: the replay draws the Minitaur; {} is a {} policy", a.policy.display(), p.env));
     }
-    let animate = p.env == "minitaur" && (!a.summary_only || a.html.is_some());
-    if animate {
+    // Body poses for the GIF and the HTML replay (info only: the policy's specs do not change).
+    let poses = p.env == "minitaur" && (!a.summary_only || a.html.is_some());
+    if poses {
         overrides.insert("info_body_poses".into(), Value::Flag(true));
     }
     let targets: Vec<String> = a.target.into_iter().collect();
@@ -153,7 +153,7 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
             vec![("swing_0", sw)],
         )?;
     }
-    if animate && !rows.is_empty() {
+    if poses && !rows.is_empty() {
         crate::animate::animate(&a.out.join("episode.gif"), keys, rows, dt, a.gif_every)?;
         figures.push("episode.gif".into());
     }
