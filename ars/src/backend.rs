@@ -1,14 +1,15 @@
 //! Where rollouts run: in this process (rayon over all cores) or on one or
 //! more pmtg-servers (`RunEpisodes`: the policy's weights go to the server,
-//! whole episodes run there). Both give bit-identical returns for the same jobs.
+//! whole episodes run there, spread over the replicas that answer). Both give bit-identical returns for the same jobs.
 
 use std::sync::Arc;
 
 use pmtg_core::rollout::{Episode, run_policy_episode};
 use pmtg_core::{Config, EnvKind, EnvSpec, Overrides};
-use pmtg_proto::client::Client;
 use pmtg_proto::codec::{decode_f32, policy_to_proto, stats_from_result};
 use rayon::prelude::*;
+
+use crate::replicas::{Pool, PoolOptions};
 
 pub use pmtg_core::policy::Frozen;
 use pmtg_core::policy::Policy;
@@ -108,16 +109,18 @@ impl Backend for InProcess {
 }
 
 /// Rollouts on pmtg-servers, through `RunEpisodes`: each job is one call
-/// (its own weights, one seed) to target `j mod T`, all in flight at once;
-/// the servers run the episodes on their cores and send back the return,
-/// the observation statistics and, for evaluations, the info rows. The
-/// episode is the one [`InProcess`] runs (`run_policy_episode` on both
-/// sides), so the curve is the same.
+/// (its own weights, one seed), spread over the replicas behind the
+/// `--target`s (literal addresses or `dns:///NAME:PORT`, re-resolved every
+/// batch), all in flight at once; the servers run the episodes on their cores
+/// and send back the return, the observation statistics and, for
+/// evaluations, the info rows. The episode is the one [`InProcess`] runs
+/// (`run_policy_episode` on both sides), so the curve is the same, and a
+/// rollout whose replica dies, hangs or drains runs again on another
+/// ([`crate::replicas::Pool::run`]) with the same result.
 #[derive(Debug)]
 pub struct Remote {
     rt: tokio::runtime::Runtime,
-    clients: Vec<Client>,
-    targets: Vec<String>,
+    pool: Pool,
     env_id: String,
     overrides: Overrides,
     config: Config,
@@ -125,34 +128,35 @@ pub struct Remote {
 }
 
 impl Remote {
-    /// Connects to every target and asks the first one for the env's
-    /// resolved config and specs (`DescribeEnv`).
+    /// [`Remote::with_options`] under the default options (no token, no TLS).
     pub fn new(targets: &[String], env_id: &str, overrides: &Overrides) -> Result<Self, String> {
+        Self::with_options(targets, env_id, overrides, PoolOptions::default())
+    }
+
+    /// Connects to every replica behind `targets` and asks one of them for
+    /// the env's resolved config and specs (`DescribeEnv`).
+    pub fn with_options(
+        targets: &[String],
+        env_id: &str,
+        overrides: &Overrides,
+        opts: PoolOptions,
+    ) -> Result<Self, String> {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .enable_all()
             .build()
             .map_err(|e| e.to_string())?;
-        let clients = rt.block_on(async {
-            let mut out = Vec::new();
-            for t in targets {
-                out.push(Client::connect(t).await.map_err(|e| format!("--target {t}: cannot connect: {e}"))?);
-            }
-            Ok::<_, String>(out)
-        })?;
-        let first = clients.first().ok_or("no --target given")?;
+        let pool = rt.block_on(Pool::connect(targets, opts))?;
+        let (address, first) = pool.any().ok_or("no replica answers")?;
         let (config, spec) = rt
             .block_on(first.describe(env_id, overrides))
-            .map_err(|e| format!("--target {}: DescribeEnv {env_id}: {}", targets[0], e.message()))?;
-        Ok(Self {
-            rt,
-            clients,
-            targets: targets.to_vec(),
-            env_id: env_id.to_owned(),
-            overrides: overrides.clone(),
-            config,
-            spec,
-        })
+            .map_err(|e| format!("--target {address}: DescribeEnv {env_id}: {}", e.message()))?;
+        Ok(Self { rt, pool, env_id: env_id.to_owned(), overrides: overrides.clone(), config, spec })
+    }
+
+    /// The replicas that answered at the last batch.
+    pub fn replicas(&self) -> Vec<String> {
+        self.pool.up().into_iter().map(str::to_owned).collect()
     }
 }
 
@@ -165,29 +169,27 @@ impl Backend for Remote {
     }
     fn run(&mut self, jobs: &[Job], frozen: &Frozen) -> Result<Vec<RolloutResult>, String> {
         let (inputs, outputs, ik) = (self.spec.observation.dim(), self.spec.action.dim(), self.spec.info_keys.len());
-        let mut calls = tokio::task::JoinSet::new();
-        for (j, job) in jobs.iter().enumerate() {
+        let mut messages = Vec::with_capacity(jobs.len());
+        for job in jobs {
             // Checked here too, so a bad policy is this process's error, not a server's.
             policy(frozen, &job.params, &self.spec)?;
-            let t = j % self.clients.len();
-            let client = self.clients[t].clone();
-            let message = policy_to_proto(frozen, &job.params, inputs, outputs);
-            let (env, overrides, target) = (self.env_id.clone(), self.overrides.clone(), self.targets[t].clone());
-            let (seed, record) = (job.seed, job.record);
-            calls.spawn_on(
-                async move {
-                    let r = client.run_episodes(&env, &overrides, message, &[seed], record).await;
-                    (j, r.map_err(|e| format!("--target {target}: RunEpisodes: {}", e.message())))
-                },
-                self.rt.handle(),
-            );
+            messages.push(policy_to_proto(frozen, &job.params, inputs, outputs));
         }
-        let mut all: Vec<Option<RolloutResult>> = vec![None; jobs.len()];
-        self.rt.block_on(async {
-            while let Some(joined) = calls.join_next().await {
-                let (j, r) = joined.map_err(|e| format!("a RunEpisodes task failed: {e}"))?;
-                let e = r?.remove(0);
-                let infos = if jobs[j].record {
+        let messages = Arc::new(messages);
+        let calls: Arc<Vec<(u64, bool)>> = Arc::new(jobs.iter().map(|j| (j.seed, j.record)).collect());
+        let (env, overrides) = (Arc::new(self.env_id.clone()), Arc::new(self.overrides.clone()));
+        let results = self.rt.block_on(self.pool.run(jobs.len(), |client, j| {
+            let (messages, calls, env, overrides) = (messages.clone(), calls.clone(), env.clone(), overrides.clone());
+            async move {
+                let (seed, record) = calls[j];
+                let mut r = client.run_episodes(&env, &overrides, messages[j].clone(), &[seed], record).await?;
+                Ok(r.remove(0))
+            }
+        }))?;
+        jobs.iter()
+            .zip(results)
+            .map(|(job, e)| {
+                let infos = if job.record {
                     let flat = decode_f32(&e.infos).ok_or("RunEpisodes: infos are not float32")?;
                     if flat.len() != e.steps as usize * ik {
                         return Err(format!(
@@ -200,16 +202,14 @@ impl Backend for Remote {
                 } else {
                     None
                 };
-                all[j] = Some(RolloutResult {
+                Ok(RolloutResult {
                     ret: e.episode_return,
                     steps: e.steps as usize,
                     terminated: e.fell,
                     stats: stats_from_result(&e),
                     infos,
-                });
-            }
-            Ok::<_, String>(())
-        })?;
-        all.into_iter().map(|r| r.ok_or_else(|| "a rollout returned no result".to_owned())).collect()
+                })
+            })
+            .collect()
     }
 }

@@ -2,6 +2,7 @@
 //!
 //! * [`trainer`]: ARS V2-t, resumable.
 //! * [`backend`]: rollouts in-process (all cores) or on pmtg-servers.
+//! * [`replicas`]: the servers behind `--target` (addresses, DNS names), fault-tolerant fan-out.
 //! * [`policy`]: the language-neutral policy file (the policies themselves are
 //!   `pmtg_core::policy`, which the server runs too).
 
@@ -11,5 +12,6 @@ pub mod commands;
 pub mod plot;
 pub mod policy;
 pub mod replay;
+pub mod replicas;
 pub mod tgopt;
 pub mod trainer;

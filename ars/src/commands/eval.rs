@@ -32,9 +32,11 @@ pub struct EvalArgs {
     /// Folder for summary.json and trace.csv.
     #[arg(long, default_value = "runs/eval")]
     pub out: PathBuf,
-    /// A pmtg-server to run on; none: in-process.
+    /// A pmtg-server to run on (HOST:PORT, unix:PATH or dns:///NAME:PORT); none: in-process.
     #[arg(long)]
     pub target: Option<String>,
+    #[command(flatten)]
+    pub remote: super::RemoteArgs,
     /// Minitaur animation: one GIF frame every this many control steps.
     #[arg(long, default_value_t = 5)]
     pub gif_every: usize,
@@ -73,7 +75,7 @@ pub fn run(a: EvalArgs) -> Result<(), String> {
         overrides.insert("info_body_poses".into(), Value::Flag(true));
     }
     let targets: Vec<String> = a.target.into_iter().collect();
-    let mut b = backend(&targets, &p.env, &overrides)?;
+    let mut b = backend(&targets, &a.remote, &p.env, &overrides)?;
     let (inputs, outputs) = (b.spec().observation.dim(), b.spec().action.dim());
     let params = p.params(inputs, outputs).map_err(|e| format!("{}: {e}", a.policy.display()))?;
     let job = crate::backend::Job { params, seed: a.seed, record: true };

@@ -8,8 +8,10 @@
 //! * [`plot`]: learning curves of several runs.
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use crate::backend::{Backend, InProcess, Remote};
+use crate::replicas::PoolOptions;
 use crate::trainer::{Eval, Hyper};
 use pmtg_core::policy::{Architecture, Output};
 use pmtg_core::{Overrides, Value};
@@ -67,11 +69,75 @@ pub(crate) fn read_file_config(p: &Path) -> Result<FileConfig, String> {
     toml::from_str(&text).map_err(|e| format!("--config-file {}: {e}", p.display()))
 }
 
-pub(crate) fn backend(targets: &[String], env: &str, overrides: &Overrides) -> Result<Box<dyn Backend>, String> {
+/// How to reach the servers of `--target`: token, TLS, and the fan-out's timeouts.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RemoteArgs {
+    /// The bearer token of servers started with --auth-token-file, read from
+    /// this file's first line (or set PMTG_AUTH_TOKEN).
+    #[arg(long, value_name = "PATH")]
+    pub token_file: Option<PathBuf>,
+    /// Connect with TLS, trusting this PEM CA certificate (or the servers' self-signed one).
+    #[arg(long, value_name = "PATH")]
+    pub tls_ca: Option<PathBuf>,
+    /// With --tls-ca: the name the server certificates must carry (default:
+    /// the target's host; for dns:/// targets, the DNS name).
+    #[arg(long)]
+    pub tls_domain: Option<String>,
+    /// Seconds one rollout call may run before its replica is taken as hung;
+    /// the rollout then runs again on another replica.
+    #[arg(long, default_value_t = PoolOptions::default().call_timeout.as_secs_f64())]
+    pub call_timeout: f64,
+    /// Seconds to wait for some replica to answer when none does, before failing.
+    #[arg(long, default_value_t = PoolOptions::default().wait_for_replicas.as_secs_f64())]
+    pub replica_wait: f64,
+}
+
+impl RemoteArgs {
+    /// The pool options these flags give.
+    pub fn options(&self) -> Result<PoolOptions, String> {
+        let secs = |v: f64, flag: &str| {
+            if v.is_finite() && v > 0.0 {
+                Ok(Duration::from_secs_f64(v))
+            } else {
+                Err(format!("{flag}: {v} must be a positive number of seconds"))
+            }
+        };
+        let mut opts = PoolOptions {
+            call_timeout: secs(self.call_timeout, "--call-timeout")?,
+            wait_for_replicas: secs(self.replica_wait, "--replica-wait")?,
+            ..PoolOptions::default()
+        };
+        opts.client.token = match (&self.token_file, std::env::var("PMTG_AUTH_TOKEN")) {
+            (Some(_), Ok(_)) => return Err("give the token by --token-file or by PMTG_AUTH_TOKEN, not both".into()),
+            (Some(p), Err(_)) => {
+                let text = std::fs::read_to_string(p).map_err(|e| format!("--token-file {}: {e}", p.display()))?;
+                let token = text.lines().next().unwrap_or("").trim().to_owned();
+                if token.is_empty() {
+                    return Err(format!("--token-file {}: the first line is empty", p.display()));
+                }
+                Some(token)
+            }
+            (None, Ok(t)) if !t.is_empty() => Some(t),
+            _ => None,
+        };
+        if let Some(p) = &self.tls_ca {
+            opts.client.tls_ca_pem = Some(std::fs::read(p).map_err(|e| format!("--tls-ca {}: {e}", p.display()))?);
+        }
+        opts.client.tls_domain.clone_from(&self.tls_domain);
+        Ok(opts)
+    }
+}
+
+pub(crate) fn backend(
+    targets: &[String],
+    remote: &RemoteArgs,
+    env: &str,
+    overrides: &Overrides,
+) -> Result<Box<dyn Backend>, String> {
     Ok(if targets.is_empty() {
         Box::new(InProcess::new(env, overrides)?)
     } else {
-        Box::new(Remote::new(targets, env, overrides)?)
+        Box::new(Remote::with_options(targets, env, overrides, remote.options()?)?)
     })
 }
 

@@ -61,9 +61,14 @@ pub struct TrainArgs {
     /// Continue the run in --out from its state.json.
     #[arg(long)]
     pub resume: bool,
-    /// A pmtg-server to run rollouts on (repeatable); none: in-process.
+    /// Where rollouts run (repeatable): a pmtg-server's HOST:PORT or
+    /// unix:PATH, or dns:///NAME:PORT for every replica the name resolves to
+    /// (re-resolved every iteration; a replica that dies, hangs or drains has
+    /// its rollouts run again on the others). None: in-process.
     #[arg(long)]
     pub target: Vec<String>,
+    #[command(flatten)]
+    pub remote: super::RemoteArgs,
     /// Stop after this many iterations in this invocation (to test resuming).
     #[arg(long, hide = true)]
     pub stop_after: Option<usize>,
@@ -77,7 +82,7 @@ pub fn run(a: TrainArgs) -> Result<(), String> {
         let text =
             std::fs::read_to_string(&state_path).map_err(|e| format!("--resume: {}: {e}", state_path.display()))?;
         let state: TrainState = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", state_path.display()))?;
-        let b = backend(&a.target, &state.env, &overrides_of(&state.config))?;
+        let b = backend(&a.target, &a.remote, &state.env, &overrides_of(&state.config))?;
         say(&format!("resuming {} at iteration {} ({} rollouts)", a.out.display(), state.iteration, state.rollouts));
         (state, b)
     } else {
@@ -99,7 +104,7 @@ pub fn run(a: TrainArgs) -> Result<(), String> {
         if let Some(spec) = &a.randomize {
             overrides.extend(pmtg_envs::minitaur::env::randomize_overrides(spec)?);
         }
-        let b = backend(&a.target, &a.env, &overrides)?;
+        let b = backend(&a.target, &a.remote, &a.env, &overrides)?;
         (TrainState::new(hyper, &a.env, b.as_ref()), b)
     };
     let where_ = if a.target.is_empty() { "in-process".to_owned() } else { format!("on {}", a.target.join(", ")) };
