@@ -102,6 +102,40 @@ if [ "${PMTG_SKIP_CLIENTS:-0}" != "1" ]; then
   PMTG_ARS_BIN="$PWD/target/debug/pmtg-ars" .venv/bin/python -m pytest -q -p no:cacheprovider clients/tests
 fi
 
+# Scaling out (issue 11, deploy/): pmtg-ars spreading rollouts over three
+# local replicas while one is SIGKILLed, one hangs and one drains (the curve
+# must equal in-process), the Kubernetes manifests against the API schemas,
+# and the container image: its two bases made from Debian packages
+# (debootstrap; no registry is reachable here), the multi-stage build, then
+# health, an episode with token and TLS, and a SIGTERM stop. About 8 min on
+# a fresh machine, most of it the image's release build. PMTG_SKIP_CONTAINERS=1
+# skips the image (its test then skips).
+step "scaling out: python packages for deploy/tests (kubernetes-validate)"
+pip_install .venv/bin/python -m pip install -r deploy/tests/requirements.txt
+cargo build --locked -p pmtg-ars
+if [ "${PMTG_SKIP_CONTAINERS:-0}" != "1" ]; then
+  step "container image: podman, the bases from Debian packages, the build"
+  if ! command -v podman >/dev/null || ! command -v runc >/dev/null || ! command -v debootstrap >/dev/null; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+      podman runc debootstrap uidmap slirp4netns containernetworking-plugins netavark aardvark-dns \
+      fuse-overlayfs openssl
+  fi
+  podman --version
+  export CONTAINERS_CONF="$PWD/deploy/container/ci-containers.conf"
+  t0=$(date +%s)
+  bash deploy/container/local-bases.sh
+  echo "bases: $(( $(date +%s) - t0 )) s"
+  t0=$(date +%s)
+  podman build --quiet -t localhost/pmtg-server:ci -f deploy/container/Dockerfile \
+    --build-arg BUILDER_IMAGE=localhost/pmtg-builder-base:bookworm \
+    --build-arg RUNTIME_IMAGE=localhost/pmtg-runtime-base:bookworm .
+  echo "image build: $(( $(date +%s) - t0 )) s, $(podman image inspect localhost/pmtg-server:ci --format '{{.Size}}') bytes"
+  export PMTG_IMAGE=localhost/pmtg-server:ci PMTG_REQUIRE_CONTAINERS=1
+fi
+step "pytest (deploy/tests: fan-out under faults, Kubernetes manifests, the container)"
+(cd deploy/tests && PMTG_ARS_BIN="$PWD/../../target/debug/pmtg-ars" \
+  ../../.venv/bin/python -m pytest -q -p no:cacheprovider)
+
 # The cross-simulator suite: this project's Minitaur against the reference,
 # pybullet 3.2.7's MinitaurGymEnv, in its own venv (.venv-ref; the client
 # never depends on pybullet). About 1.5 min plus a 100 MB wheel on a fresh

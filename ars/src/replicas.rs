@@ -137,7 +137,11 @@ pub struct Pool {
 }
 
 /// Whether a failed call says the replica is gone, hung or draining (run
-/// it again elsewhere) rather than that the request is wrong (fail).
+/// it again elsewhere) rather than that the request is wrong (fail). A
+/// connection that breaks mid-call surfaces as Unknown or, when the server
+/// closed it after a GOAWAY, as Internal (h2's NO_ERROR/INTERNAL_ERROR
+/// resets); a server bug that is Internal every time still ends the batch
+/// after [`PoolOptions::max_attempts`].
 pub fn replica_fault(s: &Status) -> bool {
     matches!(
         s.code(),
@@ -145,6 +149,7 @@ pub fn replica_fault(s: &Status) -> bool {
             | Code::DeadlineExceeded
             | Code::Cancelled
             | Code::Unknown
+            | Code::Internal
             | Code::Aborted
             | Code::ResourceExhausted
     )

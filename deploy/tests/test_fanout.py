@@ -57,7 +57,9 @@ def test_a_run_survives_killed_hung_and_drained_replicas(tmp_path, replicas):
         c.signal(signal.SIGCONT)
         b.signal(signal.SIGTERM)          # drained: graceful shutdown
         assert b.wait(30) == 0
-        assert run.wait(600) == 0
+        code = run.wait(600)
+        log.seek(0)
+        assert code == 0, log.read().decode()
     finally:
         if run.poll() is None:
             run.kill()

@@ -170,6 +170,19 @@ pub async fn run(
     shutdown: impl Future<Output = ()> + Send + 'static,
     config: ServerConfig,
 ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    run_with_health(listener, None, shutdown, config).await
+}
+
+/// [`run`], and `grpc.health.v1` alone on `health` too, plaintext and
+/// without a token whatever the main listener does (Kubernetes' native gRPC
+/// probes speak neither TLS nor tokens). From `shutdown` on it reports
+/// NOT_SERVING until the main listener has drained.
+pub async fn run_with_health(
+    listener: impl Into<Listener>,
+    health: Option<Listener>,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+    config: ServerConfig,
+) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let listener = listener.into();
     if config.tls.is_some() && matches!(listener, Listener::Unix(..)) {
         return Err("TLS is for network listeners; a unix: socket is guarded by its file permissions".into());
@@ -214,6 +227,28 @@ pub async fn run(
         reg.begin_shutdown();
         health_reporter.set_not_serving::<proto::env_service_server::EnvServiceServer<service::EnvServiceImpl>>().await;
     };
+    let (health_stop, health_stopped) = tokio::sync::oneshot::channel::<()>();
+    let health_task = match health {
+        Some(h) => {
+            let h_addr = h.address()?;
+            tracing::info!(addr = %h_addr, "grpc.health.v1 also on a plaintext health listener");
+            let router = tonic::transport::Server::builder().add_service(health_service.clone());
+            let stop = async {
+                let _ = health_stopped.await;
+            };
+            Some(tokio::spawn(async move {
+                match h {
+                    Listener::Tcp(l) => router.serve_with_incoming_shutdown(TcpListenerStream::new(l), stop).await,
+                    Listener::Unix(l, path) => {
+                        let r = router.serve_with_incoming_shutdown(UnixListenerStream::new(l), stop).await;
+                        let _ = std::fs::remove_file(&path);
+                        r
+                    }
+                }
+            }))
+        }
+        None => None,
+    };
     let mut builder = tonic::transport::Server::builder();
     if let Some(tls) = &config.tls {
         let identity = tonic::transport::Identity::from_pem(&tls.cert_pem, &tls.key_pem);
@@ -243,6 +278,10 @@ pub async fn run(
             r
         }
     };
+    let _ = health_stop.send(());
+    if let Some(t) = health_task {
+        let _ = t.await;
+    }
     reaper.abort();
     registry.close_all();
     tracing::info!("pmtg-server stopped");

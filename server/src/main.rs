@@ -49,6 +49,11 @@ struct Args {
     /// (its bytes, at least 16); without it reports carry a plain SHA-256.
     #[arg(long, value_name = "PATH")]
     report_key_file: Option<PathBuf>,
+    /// Also serve grpc.health.v1 alone on this HOST:PORT, plaintext and
+    /// without a token (for Kubernetes' native gRPC probes, which speak
+    /// neither TLS nor tokens). The main --listen serves health too.
+    #[arg(long, value_name = "HOST:PORT")]
+    health_listen: Option<String>,
     /// Serve TLS with this PEM certificate chain (needs --tls-key).
     #[arg(long, value_name = "PATH", requires = "tls_key")]
     tls_cert: Option<PathBuf>,
@@ -166,8 +171,13 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         ..ServerConfig::default()
     };
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let server = tokio::spawn(pmtg_server::run(
+    let health = match &args.health_listen {
+        Some(a) => Some(pmtg_server::Listener::bind(a).await.map_err(|e| format!("--health-listen {a}: {e}"))?),
+        None => None,
+    };
+    let server = tokio::spawn(pmtg_server::run_with_health(
         listener,
+        health,
         async {
             let _ = stop_rx.await;
         },
