@@ -162,4 +162,13 @@ if [ "${PMTG_SKIP_SB3:-0}" != "1" ]; then
   step "pytest (client-py SB3 adapter, training/)"
   (cd client-py && ../.venv-train/bin/python -m pytest -q -p no:cacheprovider tests/test_sb3.py)
   (cd training && ../.venv-train/bin/python -m pytest -q -p no:cacheprovider tests)
+  # Ray RLlib (issue 11): the client's `ray` extra in the same venv (it reuses
+  # torch; RLlib pins gymnasium 1.2.2, which the client and SB3 take), then
+  # RLlib's PPO on a local Ray cluster whose two env-runner worker processes
+  # step envs on a server. About 2 min. PMTG_SKIP_RAY=1 skips it.
+  if [ "${PMTG_SKIP_RAY:-0}" != "1" ]; then
+    step "Ray RLlib: the client's ray extra, PPO with 2 env-runner processes (client-py/tests_ray)"
+    pip_install .venv-train/bin/python -m pip install "./client-py[ray]"
+    (cd client-py && ../.venv-train/bin/python -m pytest -q -p no:cacheprovider tests_ray)
+  fi
 fi

@@ -15,14 +15,14 @@ from .connection import DEFAULT_TARGET, PROTOCOL_VERSION, Connection, EnvInfo, E
 from .evaluation import Evaluation, EvaluationReport, SuiteInfo, evaluate, evaluate_model, example_policy, verify_report
 from .env import GYM_IDS, PmtgEnv, PmtgVectorEnv, register_envs
 from .errors import (DeadlineExceededError, FailedPreconditionError, InternalServerError, InvalidArgumentError,
-                     NotFoundError, PmtgError, ProtocolError, ResourceExhaustedError, ServerUnavailableError,
-                     SessionClosedError, UnauthenticatedError)
+                     NotFoundError, PmtgError, ProtocolError, ReplicaLostError, ResourceExhaustedError,
+                     ServerUnavailableError, SessionClosedError, UnauthenticatedError)
 from .server import LocalServer, find_server_binary
 
 __all__ = [
     "DEFAULT_TARGET", "GYM_IDS", "PROTOCOL_VERSION", "Connection", "DeadlineExceededError", "EnvInfo", "EnvSpec",
     "FailedPreconditionError", "InternalServerError", "InvalidArgumentError", "LocalServer", "NotFoundError",
-    "PmtgEnv", "PmtgError", "PmtgVectorEnv", "ProtocolError", "ResourceExhaustedError", "ServerUnavailableError",
+    "PmtgEnv", "PmtgError", "PmtgVectorEnv", "ProtocolError", "ReplicaLostError", "ResourceExhaustedError", "ServerUnavailableError",
     "Evaluation", "EvaluationReport", "Session", "SessionClosedError", "SuiteInfo", "evaluate", "evaluate_model", "example_policy", "verify_report", "StepResult", "UnauthenticatedError", "errors", "find_server_binary", "make", "make_sb3_vec_env", "make_vec", "randomize_config", "register_envs",
 ]
 
@@ -35,15 +35,17 @@ def make(env_id: str, target: str = DEFAULT_TARGET, seed: int | None = None, **c
     return PmtgEnv(env_id, target=target, seed=seed, **config)
 
 
-def make_vec(env_id: str, num_envs: int, target: str = DEFAULT_TARGET, seed: int | None = None,
+def make_vec(env_id: str, num_envs: int, target: str | list[str] = DEFAULT_TARGET, seed: int | None = None,
              **config: Any) -> PmtgVectorEnv:
-    """A `gymnasium.vector.VectorEnv` of `num_envs` copies stepped in one RPC."""
+    """A `gymnasium.vector.VectorEnv` of `num_envs` copies stepped in one RPC; `target` may
+    be a list of servers or `dns:///NAME:PORT`, over which the copies are spread."""
     return PmtgVectorEnv(env_id, num_envs, target=target, seed=seed, **config)
 
 
-def make_sb3_vec_env(env_id: str, num_envs: int, target: str = DEFAULT_TARGET, seed: int | None = None,
+def make_sb3_vec_env(env_id: str, num_envs: int, target: str | list[str] = DEFAULT_TARGET, seed: int | None = None,
                      **config: Any):
-    """A Stable-Baselines3 `VecEnv` of `num_envs` copies (imports stable_baselines3)."""
+    """A Stable-Baselines3 `VecEnv` of `num_envs` copies (imports stable_baselines3); `target`
+    may be a list of servers or `dns:///NAME:PORT`, over which the copies are spread."""
     from .sb3 import PmtgSB3VecEnv
 
     return PmtgSB3VecEnv(env_id, num_envs, target=target, seed=seed, **config)

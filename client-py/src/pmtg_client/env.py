@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -13,6 +13,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import errors
 from .connection import DEFAULT_TARGET, Connection, EnvSpec, Session, as_actions, check_seed
+from .fanout import FanoutSession, resolve_targets
 
 
 def box(spec_low: np.ndarray, spec_high: np.ndarray) -> gym.spaces.Box:
@@ -126,10 +127,18 @@ class _Remote:
         if session is None or session.closed:
             raise errors.SessionClosedError(f"{call}: this env is closed (env.close() was called); make a new one")
 
-    def _open(self, env_id: str, num_envs: int, target: str, seed: int | None, timeout: float,
-              connection: Connection | None, autoreset: str, config: dict[str, Any]) -> Session:
+    def _open(self, env_id: str, num_envs: int, target: str | Sequence[str], seed: int | None, timeout: float,
+              connection: Connection | None, autoreset: str, config: dict[str, Any]) -> Session | FanoutSession:
+        tls_domain = None
+        if connection is None and (not isinstance(target, str) or target.startswith("dns:")):
+            # Several servers (a list, or a DNS name): one session on each (pmtg_client.fanout).
+            servers = resolve_targets(target)
+            if len(servers) > 1 and num_envs > 1:
+                self._owns_connection, self._conn = False, None
+                return FanoutSession(servers, env_id, num_envs, seed, autoreset, config, timeout)
+            target, tls_domain = servers[0]
         self._owns_connection = connection is None
-        self._conn = connection or Connection(target, timeout=timeout)
+        self._conn = connection or Connection(target, timeout=timeout, tls_domain=tls_domain)
         try:
             return self._conn.create_session(env_id, num_envs=num_envs, seed=seed, autoreset=autoreset,
                                              config=config)
@@ -246,6 +255,12 @@ class PmtgEnv(_Remote, gym.Env):
 
 class PmtgVectorEnv(_Remote, VectorEnv):
     """`num_envs` remote copies stepped in one RPC, as a Gymnasium 1.x VectorEnv.
+
+    `target` may name several servers: a list of addresses, or
+    `dns:///NAME:PORT` for every address the name resolves to. The copies are
+    then spread over them in contiguous blocks, stepped in one call per
+    server at once (`pmtg_client.fanout`); a server that goes away raises
+    `errors.ReplicaLostError` naming it and its copies.
 
     `autoreset_mode` is "next_step" (Gymnasium's default) or "same_step"
     (final observation and info in `infos["final_obs"]` / `infos["final_info"]`).

@@ -58,6 +58,16 @@ class ServerUnavailableError(PmtgError, ConnectionError):
     code = grpc.StatusCode.UNAVAILABLE
 
 
+class ReplicaLostError(ServerUnavailableError):
+    """One of the servers a vector env spreads its copies over went away (or
+    lost the session) mid-episode: its copies' state is gone, so the env
+    cannot go on. `target` names the server, `env_indices` its copies."""
+
+    def __init__(self, message: str, target: str, env_indices: list[int]):
+        super().__init__(message)
+        self.target, self.env_indices = target, env_indices
+
+
 class DeadlineExceededError(PmtgError, TimeoutError):
     """The call did not complete within its deadline."""
 
