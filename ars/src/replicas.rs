@@ -134,6 +134,7 @@ pub struct Pool {
     specs: Vec<TargetSpec>,
     opts: PoolOptions,
     replicas: Vec<Replica>,
+    resolved_once: bool,
 }
 
 /// Whether a failed call says the replica is gone, hung or draining (run
@@ -178,8 +179,14 @@ impl Pool {
             return Err("no --target given".into());
         }
         let specs = targets.iter().map(|t| TargetSpec::parse(t)).collect::<Result<Vec<_>, _>>()?;
-        let mut pool = Self { specs, opts, replicas: Vec::new() };
+        let mut pool = Self { specs, opts, replicas: Vec::new(), resolved_once: false };
         pool.wait_until_up().await?;
+        let all: Vec<String> = pool
+            .replicas
+            .iter()
+            .map(|r| if r.client.is_some() { r.address.clone() } else { format!("{} (not answering)", r.address) })
+            .collect();
+        say(&format!("{} replica(s): {}", all.len(), all.join(", ")));
         Ok(pool)
     }
 
@@ -204,6 +211,7 @@ impl Pool {
                 }
             }
         }
+        let known: Vec<String> = self.replicas.iter().map(|r| r.address.clone()).collect();
         let mut next: Vec<Replica> = Vec::with_capacity(wanted.len());
         for (address, origin) in wanted {
             if next.iter().any(|r| r.address == address) {
@@ -212,8 +220,9 @@ impl Pool {
             let old = self.replicas.iter().position(|r| r.address == address).map(|i| self.replicas.swap_remove(i));
             next.push(old.unwrap_or(Replica { address, origin, client: None, last_error: None }));
         }
+        let first = self.replicas.is_empty() && !self.resolved_once;
         for r in &self.replicas {
-            say(&format!("replica {} left (no longer behind its target)", r.address));
+            say(&format!("replica {} left (no longer behind {})", r.address, self.specs[r.origin].display()));
         }
         for r in &mut next {
             if r.client.is_some() {
@@ -233,7 +242,13 @@ impl Pool {
                 Err(e) => r.last_error = Some(e),
             }
         }
+        if !first {
+            for r in next.iter().filter(|r| !known.contains(&r.address)) {
+                say(&format!("replica {} joined (behind {})", r.address, self.specs[r.origin].display()));
+            }
+        }
         self.replicas = next;
+        self.resolved_once = true;
         self.up().len()
     }
 

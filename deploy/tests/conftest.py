@@ -23,18 +23,19 @@ def binary(env: str, name: str) -> pathlib.Path:
 
 
 class Replica:
-    """One pmtg-server process on 127.0.0.1; `port` 0 picks a free one,
+    """One pmtg-server process on `host` (127.0.0.1); `port` 0 picks a free one,
     and a restart reuses the port it got."""
 
-    def __init__(self, workdir: pathlib.Path, name: str, port: int = 0, extra: tuple[str, ...] = ()):
-        self.workdir, self.name, self.port, self.extra = workdir, name, port, extra
+    def __init__(self, workdir: pathlib.Path, name: str, port: int = 0, extra: tuple[str, ...] = (),
+                 host: str = "127.0.0.1"):
+        self.workdir, self.name, self.port, self.extra, self.host = workdir, name, port, extra, host
         self.proc: subprocess.Popen | None = None
         self.start()
 
     def start(self) -> None:
         log = open(self.workdir / f"{self.name}.log", "ab")
         self.proc = subprocess.Popen(
-            [str(binary("PMTG_SERVER_BIN", "pmtg-server")), "--listen", f"127.0.0.1:{self.port}", *self.extra],
+            [str(binary("PMTG_SERVER_BIN", "pmtg-server")), "--listen", f"{self.host}:{self.port}", *self.extra],
             stdout=subprocess.PIPE, stderr=log)
         line = self.proc.stdout.readline().decode().strip()
         if not line:

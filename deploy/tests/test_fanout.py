@@ -9,10 +9,14 @@ column but the wall time."""
 from __future__ import annotations
 
 import csv
+import os
+import shutil
 import signal
 import subprocess
 
-from conftest import binary, wait_for
+import pytest
+
+from conftest import Replica, binary, wait_for
 
 # Short Minitaur episodes: about 2 s an iteration in a debug build, so the
 # disturbances land inside iterations.
@@ -92,3 +96,53 @@ def test_a_dns_name_spreads_over_every_address(tmp_path, replicas):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert without_wall(rows(tmp_path / "b" / "curve.csv")) == without_wall(rows(tmp_path / "a" / "curve.csv"))
+
+
+def test_dns_replicas_come_and_go(tmp_path):
+    """`dns:///NAME:PORT` re-resolved every iteration. The name lives in a
+    hosts file bind-mounted over /etc/hosts for pmtg-ars alone (a private
+    mount namespace: the machine's own file is untouched). Three servers on
+    127.0.0.2-4 share one port; the name first gives .2 and .3, then .2 and
+    .4: .3 leaves, .4 joins, and the curve is in-process's."""
+    if os.geteuid() != 0 or shutil.which("unshare") is None:
+        if os.environ.get("PMTG_REQUIRE_CONTAINERS") == "1":
+            pytest.fail("needs root and unshare (a private mount namespace for the hosts file)")
+        pytest.skip("needs root and unshare (a private mount namespace for the hosts file)")
+    ars = str(binary("PMTG_ARS_BIN", "pmtg-ars"))
+    local = tmp_path / "in-process"
+    subprocess.run([ars, *ARGS, "--out", str(local)], check=True, capture_output=True, timeout=600)
+
+    first = Replica(tmp_path, "dns0", host="127.0.0.2")
+    servers = [first] + [Replica(tmp_path, f"dns{i}", host=f"127.0.0.{i + 2}", port=first.port) for i in (1, 2)]
+    hosts = tmp_path / "hosts"
+
+    def publish(*ips):
+        # In place: the bind mount follows the file's inode.
+        with open(hosts, "r+" if hosts.exists() else "w") as f:
+            f.seek(0)
+            f.truncate()
+            f.write("127.0.0.1 localhost\n" + "".join(f"{ip} pmtg-replicas.test\n" for ip in ips))
+
+    publish("127.0.0.2", "127.0.0.3")
+    out = tmp_path / "remote"
+    target = f"dns:///pmtg-replicas.test:{first.port}"
+    script = f'mount --bind "$1" /etc/hosts && shift && exec "$@"'
+    log = open(tmp_path / "ars.log", "w+b")
+    run = subprocess.Popen(["unshare", "--mount", "sh", "-c", script, "sh", str(hosts), ars, *ARGS,
+                            "--out", str(out), "--target", target], stdout=log, stderr=log)
+    try:
+        wait_for(lambda: len(rows(out / "curve.csv")) >= 2, 300, "iteration 2")
+        publish("127.0.0.2", "127.0.0.4")
+        code = run.wait(600)
+        log.seek(0)
+        text = log.read().decode()
+        assert code == 0, text
+    finally:
+        if run.poll() is None:
+            run.kill()
+        for s in servers:
+            s.stop()
+    assert "2 replica(s): 127.0.0.2:" in text, text
+    assert f"replica 127.0.0.3:{first.port} left" in text, text
+    assert f"replica 127.0.0.4:{first.port} joined" in text, text
+    assert without_wall(rows(out / "curve.csv")) == without_wall(rows(local / "curve.csv"))
