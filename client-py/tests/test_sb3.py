@@ -75,3 +75,29 @@ def test_get_images_gives_server_frames_and_vec_video_recorder_writes_them(targe
     videos = list((tmp_path / "v").glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 500
     ref.close()
+
+
+def test_the_adapter_spreads_over_several_servers(target):
+    """make_sb3_vec_env with a list of servers: the same copies, the same trajectory."""
+    from pmtg_client import LocalServer
+
+    with LocalServer() as other:
+        one = pmtg_client.make_sb3_vec_env("figure-eight", 4, target=target, seed=5)
+        two = pmtg_client.make_sb3_vec_env("figure-eight", 4, target=[target, other.address], seed=5)
+        np.testing.assert_array_equal(one.reset(), two.reset())
+        rng = np.random.default_rng(1)
+        ends = 0
+        for _ in range(600):   # across the episode end: SB3's terminal_observation
+            a = rng.uniform(-1, 1, (4, 4)).astype(np.float32)
+            o1, r1, d1, i1 = one.step(a)
+            o2, r2, d2, i2 = two.step(a)
+            np.testing.assert_array_equal(o1, o2)
+            np.testing.assert_array_equal(r1, r2)
+            np.testing.assert_array_equal(d1, d2)
+            ends += int(d1.sum())
+            for x, y in zip(i1, i2):
+                if "terminal_observation" in x:
+                    np.testing.assert_array_equal(x["terminal_observation"], y["terminal_observation"])
+        assert ends >= 4, "the run must cross the episode ends"
+        one.close()
+        two.close()

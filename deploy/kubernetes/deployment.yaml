@@ -69,7 +69,7 @@ spec:
             initialDelaySeconds: 5
             periodSeconds: 10
             failureThreshold: 3
-          # Measured (docs/server.md "Memory"): 8 MB idle, about 0.35 MB per
+          # Measured (deploy/bench/memory.py, docs/scaling.md): 8 MB idle, 0.35 MB per
           # Minitaur copy (32 one-copy sessions: 22 MB in all). A replica
           # serving ARS rollouts holds a few dozen copies at a time: 64 Mi
           # requested; the 512 Mi limit holds about 1,400 Minitaur copies.
