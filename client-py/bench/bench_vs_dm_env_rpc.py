@@ -106,6 +106,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=20000)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--server-arg", action="append", default=[], metavar="ARG",
+                    help="an extra pmtg-server argument (repeatable), e.g. --server-arg=--stream-spin-us=100")
     args = ap.parse_args()
 
     server = grpc.server(futures.ThreadPoolExecutor(max_workers=2))
@@ -119,7 +121,7 @@ def main() -> None:
 
     rng = np.random.default_rng(0)
     acts = rng.uniform(-1, 1, size=(1024, 4)).astype(np.float32)
-    with pmtg_client.LocalServer() as srv:
+    with pmtg_client.LocalServer(args=args.server_arg) as srv:
         env = pmtg_client.make("figure-eight", target=srv.address, seed=0, controller="pmtg", episode_steps=1_000_000)
         env.reset()
         print(f"pmtg transport: {env._conn.transport}")

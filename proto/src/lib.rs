@@ -7,6 +7,7 @@
 
 pub mod client;
 pub mod codec;
+pub mod spin;
 pub mod status;
 
 pub use codec::{decode_f32, encode_f32};

@@ -37,6 +37,12 @@ struct Args {
     /// then accepts only a full reset (0: no limit).
     #[arg(long, default_value_t = Limits::default().call_timeout.map_or(0.0, |d| d.as_secs_f64()))]
     call_timeout: f64,
+    /// After answering on a session stream, poll this many microseconds for
+    /// its next request before the worker may sleep (saves a single-env
+    /// client the server's wake-up on an idle machine, at up to that much CPU
+    /// per answer; 0: never).
+    #[arg(long, default_value_t = Limits::default().stream_spin.as_micros() as u64)]
+    stream_spin_us: u64,
     /// Most episodes (seeds) one RunEpisodes call may ask for; more is RESOURCE_EXHAUSTED.
     #[arg(long, default_value_t = Limits::default().max_rollouts_per_call)]
     max_rollouts_per_call: usize,
@@ -164,6 +170,7 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             max_message_bytes: args.max_message_bytes,
             call_timeout: (args.call_timeout > 0.0).then(|| Duration::from_secs_f64(args.call_timeout)),
             max_rollouts_per_call: args.max_rollouts_per_call,
+            stream_spin: Duration::from_micros(args.stream_spin_us),
         },
         auth_token: token,
         tls,

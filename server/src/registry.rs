@@ -39,6 +39,13 @@ pub struct Limits {
     pub call_timeout: Option<Duration>,
     /// Most episodes (seeds) in one RunEpisodes call.
     pub max_rollouts_per_call: usize,
+    /// After answering on a session stream, poll for that stream's next
+    /// request this long before the worker may sleep (`pmtg_proto::spin`):
+    /// a single-env client's next step usually comes within it, and the
+    /// worker's wake-up is saved. Zero: never spin. The default, 50 us,
+    /// doubles a single-env Python client's steps/s on an idle machine
+    /// (`docs/benchmarks.md`) for at most 50 us of CPU per answer.
+    pub stream_spin: Duration,
 }
 
 impl Default for Limits {
@@ -50,6 +57,7 @@ impl Default for Limits {
             max_message_bytes: 16 * 1024 * 1024,
             call_timeout: Some(Duration::from_secs(60)),
             max_rollouts_per_call: 1024,
+            stream_spin: Duration::from_micros(50),
         }
     }
 }

@@ -472,10 +472,16 @@ impl EnvService for EnvServiceImpl {
         tokio::spawn(async move {
             let mut owned = Vec::new();
             let mut evaluation = None;
+            let spin = this.registry.limits().stream_spin;
+            // Spin for the next request only after a request that took less
+            // than the spin itself (a cheap env's step: the client's next one
+            // comes within microseconds). After a physics step it would only
+            // compete with the client's and the next step's threads.
+            let mut spin_next = std::time::Duration::ZERO;
             loop {
                 // Between requests only: an in-flight request always completes.
                 let next = tokio::select! {
-                    m = inbound.message() => m,
+                    m = pmtg_proto::spin::spin_then_park(inbound.message(), spin_next) => m,
                     _ = tx.closed() => break,
                     _ = this.registry.shutdown_begun() => {
                         let _ = tx.send(Err(Status::unavailable("server is shutting down"))).await;
@@ -484,7 +490,9 @@ impl EnvService for EnvServiceImpl {
                 };
                 match next {
                     Ok(Some(req)) => {
+                        let began = std::time::Instant::now();
                         let resp = this.stream_request(req, &mut owned, &mut evaluation).await;
+                        spin_next = if began.elapsed() < spin { spin } else { std::time::Duration::ZERO };
                         if tx.send(Ok(resp)).await.is_err() {
                             break;
                         }

@@ -4,14 +4,17 @@
 //! this module only moves the serialized bytes. Session calls (create, reset,
 //! step, close) travel on one bidirectional `Session` stream per channel, the
 //! discovery calls as unary RPCs. Every call has a deadline. The GIL is
-//! released while a call is in flight.
+//! released while a call is in flight, and the call runs on the calling
+//! thread itself (a current-thread runtime; [`Driver`]).
 //!
 //! A failed call raises `NativeRpcError(code, message)` with the gRPC status
 //! code number; the Python side maps it to its typed exceptions. A stream
 //! that breaks (server gone) or a call that misses its deadline drops the
 //! stream, and with it the sessions bound to it.
 
-use std::time::Duration;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use pmtg_proto::client::{ClientOptions, RawClient, connect_channel, raw_client};
 use pmtg_proto::proto;
@@ -30,13 +33,87 @@ struct Stream {
     responses: Streaming<proto::SessionResponse>,
 }
 
+/// Idle time after which the background thread takes over driving the
+/// connection (pings, GOAWAY) until the next call.
+const IDLE_AFTER: Duration = Duration::from_millis(100);
+
+/// A current-thread tokio runtime driven by whoever needs it: the calling
+/// Python thread during a call (the call's future, the HTTP/2 connection
+/// task and the socket all run on that thread: no hand-off to a worker
+/// thread and back, which cost most of a call), and a background thread
+/// once the connection has been idle for [`IDLE_AFTER`], so that the server's
+/// pings and a graceful shutdown's GOAWAY are answered between calls.
+struct Driver {
+    rt: tokio::runtime::Runtime,
+    /// Held by the thread inside `rt.block_on`.
+    core: Mutex<()>,
+    /// Calls waiting for or holding the core.
+    wanted: AtomicUsize,
+    /// When the last call ended (nanoseconds since `epoch`).
+    last: AtomicU64,
+    epoch: Instant,
+    /// Tells the idle driver to give the core back.
+    release: tokio::sync::Notify,
+    stop: AtomicBool,
+}
+
+impl Driver {
+    fn run<F: std::future::Future>(&self, fut: F) -> F::Output {
+        self.wanted.fetch_add(1, Ordering::SeqCst);
+        self.release.notify_one();
+        let guard = self.core.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let out = self.rt.block_on(pmtg_proto::spin::spin_then_park(fut, SPIN));
+        self.last.store(self.epoch.elapsed().as_nanos() as u64, Ordering::SeqCst);
+        self.wanted.fetch_sub(1, Ordering::SeqCst);
+        drop(guard);
+        out
+    }
+
+    /// The background thread: drives the runtime while no call does.
+    fn idle_loop(&self) {
+        while !self.stop.load(Ordering::SeqCst) {
+            let since = self.epoch.elapsed().saturating_sub(Duration::from_nanos(self.last.load(Ordering::SeqCst)));
+            if self.wanted.load(Ordering::SeqCst) > 0 || since < IDLE_AFTER {
+                std::thread::sleep(IDLE_AFTER.saturating_sub(since).max(Duration::from_millis(5)));
+                continue;
+            }
+            let guard = self.core.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            if self.wanted.load(Ordering::SeqCst) == 0 && !self.stop.load(Ordering::SeqCst) {
+                self.rt.block_on(async {
+                    tokio::select! {
+                        () = self.release.notified() => {}
+                        () = tokio::time::sleep(Duration::from_millis(500)) => {}
+                    }
+                });
+            }
+            drop(guard);
+        }
+    }
+}
+
+/// How long a call polls for its answer before the thread sleeps
+/// ([`pmtg_proto::spin`]).
+const SPIN: Duration = Duration::from_micros(300);
+
 /// One connection to a pmtg server.
 #[pyclass(module = "pmtg_client._native")]
 struct Channel {
-    rt: tokio::runtime::Runtime,
+    driver: Arc<Driver>,
+    idle: Option<std::thread::JoinHandle<()>>,
     client: RawClient,
     stream: Option<Stream>,
     target: String,
+}
+
+impl Drop for Channel {
+    fn drop(&mut self) {
+        self.stream = None;
+        self.driver.stop.store(true, Ordering::SeqCst);
+        self.driver.release.notify_one();
+        if let Some(t) = self.idle.take() {
+            let _ = t.join();
+        }
+    }
 }
 
 type CallResult = Result<Vec<u8>, Status>;
@@ -151,15 +228,19 @@ impl Channel {
         tls_ca_pem: Option<Vec<u8>>,
         tls_domain: Option<String>,
     ) -> PyResult<Self> {
-        // One background worker keeps driving the HTTP/2 connection between
-        // calls (pings, GOAWAY on server shutdown); a current-thread runtime
-        // would only run inside a call and stall a server's graceful shutdown.
-        let rt = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(1)
-            .thread_name("pmtg-native")
+        let rt = tokio::runtime::Builder::new_current_thread()
             .enable_all()
             .build()
             .map_err(|e| PyException::new_err(format!("tokio runtime: {e}")))?;
+        let driver = Arc::new(Driver {
+            rt,
+            core: Mutex::new(()),
+            wanted: AtomicUsize::new(0),
+            last: AtomicU64::new(0),
+            epoch: Instant::now(),
+            release: tokio::sync::Notify::new(),
+            stop: AtomicBool::new(false),
+        });
         let opts = ClientOptions {
             token,
             tls_ca_pem,
@@ -168,14 +249,20 @@ impl Channel {
             ..ClientOptions::default()
         };
         let client = py.detach(|| {
-            rt.block_on(async {
+            driver.run(async {
                 let channel = connect_channel(&target, &opts)
                     .await
                     .map_err(|e| unavailable(&target, format!("cannot connect within {connect_timeout} s ({e})")))?;
                 raw_client(channel, &opts).map_err(Status::invalid_argument)
             })
         });
-        Ok(Self { rt, client: client.map_err(raise)?, stream: None, target })
+        let client = client.map_err(raise)?;
+        let d = driver.clone();
+        let idle = std::thread::Builder::new()
+            .name("pmtg-native-idle".into())
+            .spawn(move || d.idle_loop())
+            .map_err(|e| PyException::new_err(format!("idle driver thread: {e}")))?;
+        Ok(Self { driver, idle: Some(idle), client, stream: None, target })
     }
 
     /// Sends the serialized request of `method` and returns the serialized response.
@@ -187,9 +274,9 @@ impl Channel {
         timeout: f64,
     ) -> PyResult<Bound<'py, PyBytes>> {
         let deadline = Duration::from_secs_f64(timeout.max(0.0));
-        let Self { rt, client, stream, target } = self;
+        let Self { driver, client, stream, target, .. } = self;
         let result: CallResult = py.detach(|| {
-            rt.block_on(async {
+            driver.run(async {
                 match method {
                     "GetServerInfo" | "ListEnvs" | "DescribeEnv" | "SaveSnapshot" | "RestoreSnapshot"
                     | "ListSuites" | "Render" => tokio::time::timeout(deadline, Self::unary(client, method, request))
@@ -220,8 +307,18 @@ impl Channel {
     }
 
     /// Closes the session stream (its sessions close on the server).
-    fn close(&mut self) {
+    fn close(&mut self, py: Python<'_>) {
         self.stream = None;
+        // Nothing drives the connection between calls for a moment: let it
+        // send the stream's end now, so the server closes its sessions at once.
+        let driver = &self.driver;
+        py.detach(|| {
+            driver.run(async {
+                for _ in 0..16 {
+                    tokio::task::yield_now().await;
+                }
+            })
+        });
     }
 }
 

@@ -1,0 +1,99 @@
+#!/usr/bin/env python3
+"""One Minitaur env from Python through the server against the same env
+in-process (Rust, one core), in one run; rounds alternate the order.
+
+    cargo build --release -p pmtg-server
+    python client-py/bench/bench_minitaur.py [--steps 3000] [--rounds 3]
+
+In-process: `pmtg-bench --env minitaur --batch 1`'s first row (a one-env
+session stepped in the benchmark's own process). Remote: `PmtgEnv("minitaur")`
+(a `gymnasium.Env`, the info dict of every step included) on a release
+`pmtg-server`, the zero action (the open-loop TG walk, pushes on), for each
+transport installed. Prints control steps/s, p50 and p99 per step, and the
+ratio remote / in-process per round (issue 12's goal: at least 0.75).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import re
+import statistics
+import subprocess
+
+import numpy as np
+
+import pmtg_client
+from pmtg_client.connection import Connection
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def in_process(bench: str, steps: int) -> float:
+    out = subprocess.run([bench, "--env", "minitaur", "--steps", str(steps), "--batch", "1"],
+                         capture_output=True, text=True, check=True).stdout
+    m = re.search(r"^in-process\s+envs\s+1\s+(\d+) env-steps/s", out, re.M)
+    if not m:
+        raise RuntimeError(out)
+    return float(m.group(1))
+
+
+def remote(address: str, transport: str, steps: int) -> tuple[float, float, float]:
+    import time
+
+    conn = Connection(address, transport=transport)
+    env = pmtg_client.PmtgEnv("minitaur", connection=conn, seed=0, episode_seconds=600.0)
+    env.reset(seed=1)
+    a = np.zeros(env.action_space.shape, np.float32)
+    for _ in range(200):
+        env.step(a)
+    lat = np.empty(steps)
+    t0 = time.perf_counter()
+    for k in range(steps):
+        t = time.perf_counter()
+        env.step(a)
+        lat[k] = time.perf_counter() - t
+    total = time.perf_counter() - t0
+    env.close()
+    conn.close()
+    return steps / total, float(np.percentile(lat, 50) * 1e6), float(np.percentile(lat, 99) * 1e6)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--rounds", type=int, default=3)
+    args = ap.parse_args()
+    bins = ROOT / "target" / "release"
+    server = os.environ.get("PMTG_SERVER_BIN", str(bins / "pmtg-server"))
+    transports = ["grpcio"]
+    try:
+        import pmtg_client_native  # noqa: F401
+        transports.insert(0, "native")
+    except ImportError:
+        pass
+    ratios: dict[str, list[float]] = {t: [] for t in transports}
+    with pmtg_client.LocalServer(binary=server) as srv:
+        for rnd in range(args.rounds):
+            cases = ["in-process", *transports]
+            if rnd % 2:
+                cases.reverse()
+            got = {}
+            for c in cases:
+                if c == "in-process":
+                    got[c] = (in_process(str(bins / "pmtg-bench"), args.steps), float("nan"), float("nan"))
+                else:
+                    got[c] = remote(srv.address, c, args.steps)
+            base = got["in-process"][0]
+            for c in ["in-process", *transports]:
+                sps, p50, p99 = got[c]
+                extra = "" if c == "in-process" else f"   p50 {p50:7.1f} us   p99 {p99:7.1f} us   {sps / base:.2f}x"
+                if c != "in-process":
+                    ratios[c].append(sps / base)
+                print(f"round {rnd + 1}: {c:<11} {sps:8.0f} steps/s{extra}", flush=True)
+    for t, r in ratios.items():
+        print(f"{t}: remote / in-process, median of {len(r)}: {statistics.median(r):.2f}x")
+
+
+if __name__ == "__main__":
+    main()
