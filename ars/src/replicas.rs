@@ -220,7 +220,6 @@ impl Pool {
             let old = self.replicas.iter().position(|r| r.address == address).map(|i| self.replicas.swap_remove(i));
             next.push(old.unwrap_or(Replica { address, origin, client: None, last_error: None }));
         }
-        let first = self.replicas.is_empty() && !self.resolved_once;
         for r in &self.replicas {
             say(&format!("replica {} left (no longer behind {})", r.address, self.specs[r.origin].display()));
         }
@@ -242,7 +241,7 @@ impl Pool {
                 Err(e) => r.last_error = Some(e),
             }
         }
-        if !first {
+        if self.resolved_once {
             for r in next.iter().filter(|r| !known.contains(&r.address)) {
                 say(&format!("replica {} joined (behind {})", r.address, self.specs[r.origin].display()));
             }
@@ -297,16 +296,13 @@ impl Pool {
         let mut next_replica = 0usize;
         let timeout = self.opts.call_timeout;
         loop {
-            if !pending.is_empty() && self.up().is_empty() {
-                if inflight.is_empty() {
-                    say(&format!(
-                        "no replica answers; waiting up to {:.0} s for one",
-                        self.opts.wait_for_replicas.as_secs_f64()
-                    ));
-                    self.wait_until_up().await?;
-                } else {
-                    // Let the in-flight calls settle first; they may free replicas or fail too.
-                }
+            // With calls still in flight, let them settle first: they may fail too.
+            if !pending.is_empty() && self.up().is_empty() && inflight.is_empty() {
+                say(&format!(
+                    "no replica answers; waiting up to {:.0} s for one",
+                    self.opts.wait_for_replicas.as_secs_f64()
+                ));
+                self.wait_until_up().await?;
             }
             let up: Vec<usize> = (0..self.replicas.len()).filter(|&k| self.replicas[k].client.is_some()).collect();
             while !up.is_empty() {
