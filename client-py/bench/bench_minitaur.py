@@ -11,6 +11,10 @@ session stepped in the benchmark's own process). Remote: `PmtgEnv("minitaur")`
 `pmtg-server`, the zero action (the open-loop TG walk, pushes on), for each
 transport installed. Prints control steps/s, p50 and p99 per step, and the
 ratio remote / in-process per round (issue 12's goal: at least 0.75).
+
+`--before` adds, each round, the native transport as it was before session 11:
+a second server with `--steppers 0` (every step on tokio's blocking pool) and
+the client's fixed 300 us spin (`PMTG_NATIVE_SPIN_US=300`).
 """
 from __future__ import annotations
 
@@ -38,10 +42,20 @@ def in_process(bench: str, steps: int) -> float:
     return float(m.group(1))
 
 
-def remote(address: str, transport: str, steps: int) -> tuple[float, float, float]:
+def remote(address: str, transport: str, steps: int, spin_us: int | None = None) -> tuple[float, float, float]:
     import time
 
-    conn = Connection(address, transport=transport)
+    old = os.environ.get("PMTG_NATIVE_SPIN_US")
+    if spin_us is not None:
+        os.environ["PMTG_NATIVE_SPIN_US"] = str(spin_us)  # read when the channel is made
+    try:
+        conn = Connection(address, transport=transport)
+    finally:
+        if spin_us is not None:
+            if old is None:
+                del os.environ["PMTG_NATIVE_SPIN_US"]
+            else:
+                os.environ["PMTG_NATIVE_SPIN_US"] = old
     env = pmtg_client.PmtgEnv("minitaur", connection=conn, seed=0, episode_seconds=600.0)
     env.reset(seed=1)
     a = np.zeros(env.action_space.shape, np.float32)
@@ -63,6 +77,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--before", action="store_true",
+                    help="also measure the native transport with session 10's server and client settings")
     args = ap.parse_args()
     bins = ROOT / "target" / "release"
     server = os.environ.get("PMTG_SERVER_BIN", str(bins / "pmtg-server"))
@@ -73,24 +89,33 @@ def main() -> None:
     except ImportError:
         pass
     ratios: dict[str, list[float]] = {t: [] for t in transports}
-    with pmtg_client.LocalServer(binary=server) as srv:
+    import contextlib
+
+    before = "native, before" if args.before and "native" in transports else None
+    if before:
+        ratios[before] = []
+    with contextlib.ExitStack() as stack:
+        srv = stack.enter_context(pmtg_client.LocalServer(binary=server))
+        old_srv = stack.enter_context(pmtg_client.LocalServer(binary=server, args=["--steppers", "0"])) if before else None
         for rnd in range(args.rounds):
-            cases = ["in-process", *transports]
+            cases = ["in-process", *transports, *([before] if before else [])]
             if rnd % 2:
                 cases.reverse()
             got = {}
             for c in cases:
                 if c == "in-process":
                     got[c] = (in_process(str(bins / "pmtg-bench"), args.steps), float("nan"), float("nan"))
+                elif c == before:
+                    got[c] = remote(old_srv.address, "native", args.steps, spin_us=300)
                 else:
                     got[c] = remote(srv.address, c, args.steps)
             base = got["in-process"][0]
-            for c in ["in-process", *transports]:
+            for c in ["in-process", *transports, *([before] if before else [])]:
                 sps, p50, p99 = got[c]
                 extra = "" if c == "in-process" else f"   p50 {p50:7.1f} us   p99 {p99:7.1f} us   {sps / base:.2f}x"
                 if c != "in-process":
                     ratios[c].append(sps / base)
-                print(f"round {rnd + 1}: {c:<11} {sps:8.0f} steps/s{extra}", flush=True)
+                print(f"round {rnd + 1}: {c:<14} {sps:8.0f} steps/s{extra}", flush=True)
     for t, r in ratios.items():
         print(f"{t}: remote / in-process, median of {len(r)}: {statistics.median(r):.2f}x")
 

@@ -19,12 +19,19 @@ pub async fn spin_then_park<F: Future>(fut: F, spin: Duration) -> F::Output {
         return fut.await;
     }
     let until = Instant::now() + spin;
+    let mut polls = 0u32;
     loop {
         if let Poll::Ready(v) = std::future::poll_fn(|cx| Poll::Ready(fut.as_mut().poll(cx))).await {
             return v;
         }
         if Instant::now() >= until {
             return fut.await;
+        }
+        polls = polls.wrapping_add(1);
+        if polls.is_multiple_of(32) {
+            // Now and then give the core to another runnable thread (on a
+            // machine with few cores, the one this spin is waiting for).
+            std::thread::yield_now();
         }
         tokio::task::yield_now().await;
     }

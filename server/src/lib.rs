@@ -10,6 +10,7 @@ mod evaluations;
 mod registry;
 pub mod security;
 mod service;
+mod steppers;
 
 use std::future::Future;
 use std::sync::Arc;

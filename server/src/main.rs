@@ -43,6 +43,16 @@ struct Args {
     /// per answer; 0: never).
     #[arg(long, default_value_t = Limits::default().stream_spin.as_micros() as u64)]
     stream_spin_us: u64,
+    /// Threads that run moderate session calls (a one-copy physics step, at
+    /// most 2 ms) instead of the blocking pool when one of them is idle
+    /// (default: one per core, at most 8; 0: none).
+    #[arg(long, default_value_t = Limits::default().steppers)]
+    steppers: usize,
+    /// After a call, a stepper thread polls this many microseconds for the
+    /// next before it sleeps (saves a single-env client a thread wake-up per
+    /// step, at up to that much CPU per call; 0: sleep at once).
+    #[arg(long, default_value_t = Limits::default().stepper_spin.as_micros() as u64)]
+    stepper_spin_us: u64,
     /// Most episodes (seeds) one RunEpisodes call may ask for; more is RESOURCE_EXHAUSTED.
     #[arg(long, default_value_t = Limits::default().max_rollouts_per_call)]
     max_rollouts_per_call: usize,
@@ -171,6 +181,8 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             call_timeout: (args.call_timeout > 0.0).then(|| Duration::from_secs_f64(args.call_timeout)),
             max_rollouts_per_call: args.max_rollouts_per_call,
             stream_spin: Duration::from_micros(args.stream_spin_us),
+            steppers: args.steppers,
+            stepper_spin: Duration::from_micros(args.stepper_spin_us),
         },
         auth_token: token,
         tls,

@@ -20,8 +20,13 @@ use crate::error::ServerError;
 use tokio::task::JoinHandle;
 
 /// Sessions whose batched step is estimated below this run on the async
-/// worker; heavier ones (physics) run on the blocking pool.
+/// worker; heavier ones (physics) run off it: on a stepper thread up to
+/// [`STEPPER_STEP_BUDGET`], on the blocking pool above it.
 pub const INLINE_STEP_BUDGET: Duration = Duration::from_micros(20);
+
+/// Session calls estimated at most this run on an idle stepper thread
+/// (`steppers`), when one is idle: a one-copy Minitaur step, not a batch.
+pub const STEPPER_STEP_BUDGET: Duration = Duration::from_millis(2);
 
 /// Limits a server enforces.
 #[derive(Debug, Clone)]
@@ -46,6 +51,14 @@ pub struct Limits {
     /// doubles a single-env Python client's steps/s on an idle machine
     /// (`docs/benchmarks.md`) for at most 50 us of CPU per answer.
     pub stream_spin: Duration,
+    /// Stepper threads (0: none): they run session calls estimated at most
+    /// [`STEPPER_STEP_BUDGET`] when one of them is idle, instead of the
+    /// blocking pool, whose threads sleep between calls.
+    pub steppers: usize,
+    /// How long a stepper thread spins for its next call before it sleeps.
+    /// A single-env client's next step comes within about 100 us of the
+    /// answer; each spin costs at most this much CPU per call.
+    pub stepper_spin: Duration,
 }
 
 impl Default for Limits {
@@ -58,6 +71,8 @@ impl Default for Limits {
             call_timeout: Some(Duration::from_secs(60)),
             max_rollouts_per_call: 1024,
             stream_spin: Duration::from_micros(50),
+            steppers: std::thread::available_parallelism().map_or(1, |n| n.get()).min(8),
+            stepper_spin: Duration::from_micros(300),
         }
     }
 }
@@ -137,6 +152,8 @@ pub struct Registry {
     shutdown: tokio::sync::watch::Sender<bool>,
     /// The evaluation suites and their running evaluations.
     evals: crate::evaluations::Evaluations,
+    /// Threads for moderate session calls (one-copy physics steps).
+    steppers: crate::steppers::Steppers,
 }
 
 impl Registry {
@@ -149,6 +166,7 @@ impl Registry {
             limits.idle_timeout,
         );
         Self {
+            steppers: crate::steppers::Steppers::new(limits.steppers, limits.stepper_spin),
             catalog,
             limits,
             sessions: Mutex::new(HashMap::new()),
@@ -357,10 +375,21 @@ impl Registry {
             Ok(std::panic::catch_unwind(AssertUnwindSafe(|| f(&mut guard))))
         } else {
             let mut cut_off = CutOffGuard { entry: &entry, armed: true };
-            let work = tokio::task::spawn_blocking(move || {
+            let cost = guard.step_cost_hint();
+            let (tx, rx) = tokio::sync::oneshot::channel();
+            let job: crate::steppers::Job = Box::new(move || {
                 let mut guard = guard;
-                std::panic::catch_unwind(AssertUnwindSafe(|| f(&mut guard)))
+                // The receiver may be gone (the caller's deadline): the result
+                // is dropped, and the cut-off guard marked the state unknown.
+                let _ = tx.send(std::panic::catch_unwind(AssertUnwindSafe(|| f(&mut guard))));
             });
+            // A stepper if the call is moderate and one is idle, else the
+            // blocking pool; either way off the async workers.
+            let job = if cost <= STEPPER_STEP_BUDGET { self.steppers.try_run(job).err() } else { Some(job) };
+            if let Some(job) = job {
+                drop(tokio::task::spawn_blocking(job));
+            }
+            let work = async move { rx.await.map_err(|_| "the call's thread ended without an answer") };
             let joined = match self.limits.call_timeout {
                 Some(limit) => match tokio::time::timeout(limit, work).await {
                     Ok(j) => j,

@@ -51,6 +51,10 @@ struct Driver {
     wanted: AtomicUsize,
     /// When the last call ended (nanoseconds since `epoch`).
     last: AtomicU64,
+    /// A running average of the calls' durations (nanoseconds; 0: no call yet).
+    typical: AtomicU64,
+    /// `PMTG_NATIVE_SPIN_US`, if set.
+    fixed_spin: Option<Duration>,
     epoch: Instant,
     /// Tells the idle driver to give the core back.
     release: tokio::sync::Notify,
@@ -62,7 +66,16 @@ impl Driver {
         self.wanted.fetch_add(1, Ordering::SeqCst);
         self.release.notify_one();
         let guard = self.core.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let out = self.rt.block_on(pmtg_proto::spin::spin_then_park(fut, SPIN));
+        let began = Instant::now();
+        let spin =
+            self.fixed_spin.unwrap_or_else(|| spin_for(Duration::from_nanos(self.typical.load(Ordering::Relaxed))));
+        let out = self.rt.block_on(pmtg_proto::spin::spin_then_park(fut, spin));
+        // The typical call: an average over about the last 8, each counted
+        // at most twice the longest spin (a reset's 15 ms does not stop the
+        // next steps' spin).
+        let took = began.elapsed().min(2 * SPIN_MAX).as_nanos() as u64;
+        let typical = self.typical.load(Ordering::Relaxed);
+        self.typical.store(if typical == 0 { took } else { typical - typical / 8 + took / 8 }, Ordering::Relaxed);
         self.last.store(self.epoch.elapsed().as_nanos() as u64, Ordering::SeqCst);
         self.wanted.fetch_sub(1, Ordering::SeqCst);
         drop(guard);
@@ -92,10 +105,44 @@ impl Driver {
 }
 
 /// How long a call polls for its answer before the thread sleeps
-/// ([`pmtg_proto::spin`]).
-const SPIN: Duration = Duration::from_micros(300);
+/// ([`pmtg_proto::spin`]), at least: calls that typically take longer (a
+/// one-copy physics step, ~0.4 ms) spin a quarter longer than typical, up to
+/// [`SPIN_MAX`]. Longer calls (a batch stepped on every core) get the
+/// minimum, so the client's spin does not take a core from the server.
+/// `PMTG_NATIVE_SPIN_US` fixes the spin instead (0: never spin).
+const SPIN_MIN: Duration = Duration::from_micros(300);
+/// The longest spin (for calls that typically take up to [`SPIN_TYPICAL_MAX`]).
+const SPIN_MAX: Duration = Duration::from_micros(1000);
+/// Calls typically longer than this spin only [`SPIN_MIN`].
+const SPIN_TYPICAL_MAX: Duration = Duration::from_micros(750);
+
+/// The spin for a channel whose calls typically take `typical`.
+fn spin_for(typical: Duration) -> Duration {
+    if typical > SPIN_TYPICAL_MAX {
+        SPIN_MIN
+    } else {
+        (typical + typical / 4 + Duration::from_micros(50)).clamp(SPIN_MIN, SPIN_MAX)
+    }
+}
 
 /// One connection to a pmtg server.
+#[cfg(test)]
+mod tests {
+    use super::{SPIN_MAX, SPIN_MIN, spin_for};
+    use std::time::Duration;
+
+    #[test]
+    fn spins_through_moderate_calls_only() {
+        let us = Duration::from_micros;
+        assert_eq!(spin_for(us(0)), SPIN_MIN);
+        assert_eq!(spin_for(us(40)), SPIN_MIN);
+        assert_eq!(spin_for(us(400)), us(550));
+        assert_eq!(spin_for(us(750)), SPIN_MAX);
+        assert_eq!(spin_for(us(751)), SPIN_MIN);
+        assert_eq!(spin_for(us(5000)), SPIN_MIN);
+    }
+}
+
 #[pyclass(module = "pmtg_client._native")]
 struct Channel {
     driver: Arc<Driver>,
@@ -237,6 +284,11 @@ impl Channel {
             core: Mutex::new(()),
             wanted: AtomicUsize::new(0),
             last: AtomicU64::new(0),
+            typical: AtomicU64::new(0),
+            fixed_spin: std::env::var("PMTG_NATIVE_SPIN_US")
+                .ok()
+                .and_then(|v| v.trim().parse().ok())
+                .map(Duration::from_micros),
             epoch: Instant::now(),
             release: tokio::sync::Notify::new(),
             stop: AtomicBool::new(false),
