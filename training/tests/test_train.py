@@ -24,3 +24,64 @@ def test_command_line_errors_name_the_option():
         randomize_config("friction=2:1")
     with pytest.raises(SystemExit, match="--controllers"):
         main(["figure-eight", "--controllers", "nope", "--target", "127.0.0.1:1"])
+
+
+def test_minitaur_run_with_normalisation_saves_what_ppo_load_needs(target, tmp_path):
+    """VecNormalize's statistics are saved beside the model (and in best/),
+    eval.csv gets one row per evaluation with the bar column, and the saved
+    pair reproduces the run's deterministic evaluation."""
+    import numpy as np
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    import pmtg_client
+    from pmtg_train.ppo import run_episodes
+
+    cfg = {"episode_seconds": 1.0}
+    out = tmp_path / "m"
+    r = run_ppo("minitaur", "pmtg", 0, 2048, target, out, num_envs=4, eval_episodes=1, quiet=True,
+                config=cfg, eval_every=1024,
+                ppo={"n_steps": 256, "batch_size": 256, "normalize_obs": True, "normalize_reward": True,
+                     "lr_schedule": "linear", "hidden": "32x16"})
+    assert (out / "vecnormalize.pkl").exists() and (out / "model.zip").exists()
+    assert (out / "best" / "vecnormalize.pkl").exists() and (out / "best" / "model.zip").exists()
+    rows = (out / "eval.csv").read_text().splitlines()
+    assert rows[0].startswith("env_steps,wall_seconds,eval_return,eval_speed_error")
+    assert [int(x.split(",")[0]) for x in rows[1:]] == [0, 1024, 2048]
+    assert r["evaluations"] == 3 and r["ppo"]["hidden"] == [32, 16]
+    assert r["best_confirm"]["seeds"] == [20_000] and len(r["best_confirm"]["speed_errors"]) == 1
+    # Loaded the documented way, the pair gives the summary's evaluation.
+    venv = pmtg_client.make_sb3_vec_env("minitaur", 1, target=target, normalize_actions=False,
+                                        controller="pmtg", **cfg)
+    try:
+        stats = VecNormalize.load(str(out / "vecnormalize.pkl"), venv)
+        stats.training, stats.norm_reward = False, False
+        model = PPO.load(out / "model.zip", device="cpu")
+        again = run_episodes(lambda o: model.predict(stats.normalize_obs(o), deterministic=True)[0], "minitaur",
+                             target, {"controller": "pmtg", **cfg}, [10_000])
+    finally:
+        venv.close()
+    assert np.isclose(again["mean_return"], r["eval"]["policy"]["mean_return"], rtol=0, atol=1e-9)
+    assert again["speed_errors"] == r["eval"]["policy"]["speed_errors"]
+
+
+def test_ppo_settings_and_config_files_are_checked(tmp_path):
+    from pmtg_train.ppo import ppo_settings, read_config_file
+
+    hp, own = ppo_settings("minitaur", {"hidden": "200x200", "activation": "tanh", "use_sde": True})
+    assert own["hidden"] == [200, 200] and own["activation"] == "tanh" and hp["use_sde"] is True
+    assert "hidden" not in hp and "log_std_init" not in hp
+    for bad, field in (({"hidden": "0x4"}, "hidden"), ({"hidden": "wide"}, "hidden"),
+                       ({"activation": "gelu"}, "activation"), ({"lr_schedule": "cosine"}, "lr_schedule")):
+        with pytest.raises(ValueError, match=field):
+            ppo_settings("minitaur", bad)
+    with pytest.raises(SystemExit, match="--ppo: activation"):
+        main(["minitaur", "--ppo", "activation=gelu", "--target", "127.0.0.1:1"])
+    f = tmp_path / "tg.toml"
+    f.write_text("# a TG\n[env]\ntg_nominal_frequency = 3.2\n[hyper]\nstep_size = 0.02\n")
+    assert read_config_file(str(f)) == {"tg_nominal_frequency": 3.2}
+    with pytest.raises(SystemExit, match="--config-file .*missing.toml"):
+        read_config_file(str(tmp_path / "missing.toml"))
+    f.write_text("[env\n")
+    with pytest.raises(SystemExit, match="--config-file"):
+        read_config_file(str(f))

@@ -46,6 +46,21 @@ PPO_DEFAULTS: dict[str, dict[str, Any]] = {
     "minitaur": {"n_steps": 512, "batch_size": 512, "n_epochs": 10, "learning_rate": 3e-4, "gamma": 0.995,
                  "gae_lambda": 0.95, "ent_coef": 0.0, "hidden": 64, "log_std_init": -1.5},
 }
+#: Settings this module handles itself (the rest go to SB3's PPO): the hidden
+#: layers' width (an int, or "W1xW2" / a list), their activation, the initial
+#: log std, VecNormalize's observation and reward normalisation, and the
+#: learning-rate schedule ("constant" or "linear": decayed to 0 over the run).
+OWN_KEYS = ("hidden", "activation", "log_std_init", "normalize_obs", "normalize_reward", "lr_schedule")
+OWN_DEFAULTS: dict[str, Any] = {"activation": "relu", "normalize_obs": False, "normalize_reward": False,
+                                "lr_schedule": "constant"}
+#: The paper's success bar for the slow walk: no fall and a mean absolute speed
+#: error of at most 0.2 v_max.
+BAR_FRACTION = 0.2
+#: pmtg-ars's evaluation seed: PPO's learning curve is drawn on the same episode.
+ARS_EVAL_SEED = 1_000_003
+#: The first of the seeds the best evaluation's policy is confirmed on (seen by
+#: no evaluation and no training episode).
+CONFIRM_SEED = 20_000
 CONTROLLERS = {"figure-eight": ("pmtg", "reactive", "reactive_time"), "minitaur": ("pmtg", "reactive")}
 LABELS = {"pmtg": "PMTG + PPO", "reactive": "Vanilla PPO", "reactive_time": "PPO + time signal"}
 
@@ -151,87 +166,247 @@ def curve_logger(path: pathlib.Path, start: float, quiet: bool) -> Any:
     return _Logger(path, start, quiet)
 
 
-def evaluate(model: Any, env_id: str, target: str, config: dict[str, Any], seeds: Sequence[int]) -> dict[str, Any]:
+def speed_bar(config: dict[str, Any]) -> float:
+    """The success bar's speed error for a Minitaur config (0.2 v_max)."""
+    return BAR_FRACTION * float(config.get("v_max", 0.4))
+
+
+def evaluate(model: Any, env_id: str, target: str, config: dict[str, Any], seeds: Sequence[int],
+             normalize_obs: Any = None) -> dict[str, Any]:
     """Deterministic episodes of `model`, and of a policy that does nothing
-    (action 0) on the same seeds."""
-    env = pmtg_client.make(env_id, target=target, normalize_actions=False, **config)
+    (action 0) on the same seeds. `normalize_obs` (VecNormalize's, frozen) maps
+    the env's observations to the model's inputs."""
     out: dict[str, Any] = {"seeds": list(seeds)}
+    out["policy"] = run_episodes(lambda o: model.predict(normalize_obs(o) if normalize_obs else o,
+                                                         deterministic=True)[0],
+                                 env_id, target, config, seeds)
+    out["zero_action"] = run_episodes(None, env_id, target, config, seeds)
+    if env_id == "figure-eight":
+        out["return_fraction_of_zero_action"] = out["policy"]["mean_return"] / out["zero_action"]["mean_return"]
+    return out
+
+
+def run_episodes(act: Any, env_id: str, target: str, config: dict[str, Any], seeds: Sequence[int]) -> dict[str, Any]:
+    """One whole episode per seed with `act(obs) -> action` (None: action 0):
+    returns, steps and, for the Minitaur, each episode's mean absolute speed
+    error, falls and whether every episode meets the success bar."""
+    env = pmtg_client.make(env_id, target=target, normalize_actions=False, **config)
     try:
-        for name, act in (("policy", lambda o: model.predict(o, deterministic=True)[0]),
-                          ("zero_action", lambda o: np.zeros(env.action_space.shape, np.float32))):
-            rets, steps, errs, falls = [], [], [], 0
-            for s in seeds:
-                obs, _ = env.reset(seed=int(s))
-                total, n, err = 0.0, 0, 0.0
-                while True:
-                    obs, r, term, trunc, info = env.step(act(obs))
-                    total += r
-                    n += 1
-                    if "forward_speed" in info:
-                        err += abs(info["forward_speed"] - info["target_speed"])
-                    if term or trunc:
-                        falls += int(term)
-                        break
-                rets.append(total)
-                steps.append(n)
-                errs.append(err / n)
-            out[name] = {"mean_return": float(np.mean(rets)), "returns": rets, "steps": steps}
-            if env_id == "figure-eight":
-                out[name]["mean_distance_per_step"] = float(np.mean([-r / n for r, n in zip(rets, steps)]))
-            else:
-                out[name]["mean_abs_speed_error"] = float(np.mean(errs))
-                out[name]["falls"] = falls
-        if env_id == "figure-eight":
-            out["return_fraction_of_zero_action"] = out["policy"]["mean_return"] / out["zero_action"]["mean_return"]
+        zero = np.zeros(env.action_space.shape, np.float32)
+        rets, steps, errs, fell = [], [], [], []
+        for s in seeds:
+            obs, _ = env.reset(seed=int(s))
+            total, n, err = 0.0, 0, 0.0
+            while True:
+                obs, r, term, trunc, info = env.step(zero if act is None else act(obs))
+                total += r
+                n += 1
+                if "forward_speed" in info:
+                    err += abs(info["forward_speed"] - info["target_speed"])
+                if term or trunc:
+                    fell.append(bool(term))
+                    break
+            rets.append(float(total))
+            steps.append(n)
+            errs.append(err / n)
     finally:
         env.close()
-    return out
+    res: dict[str, Any] = {"mean_return": float(np.mean(rets)), "returns": rets, "steps": steps}
+    if env_id == "figure-eight":
+        res["mean_distance_per_step"] = float(np.mean([-r / n for r, n in zip(rets, steps)]))
+    else:
+        bar = speed_bar(config)
+        res["mean_abs_speed_error"] = float(np.mean(errs))
+        res["speed_errors"] = [float(e) for e in errs]
+        res["falls"] = int(sum(fell))
+        res["meets_bar"] = bool(not any(fell) and max(errs) <= bar)
+    return res
+
+
+def eval_logger(path: pathlib.Path, every: int, env_id: str, target: str, config: dict[str, Any],
+                seeds: Sequence[int], curve_seed: int | None, vecnorm: Any, out: pathlib.Path, start: float,
+                quiet: bool) -> Any:
+    """An SB3 callback: every `every` env steps (at a rollout's end) the
+    deterministic policy runs one episode per seed of `seeds` (and of
+    `curve_seed`, ARS's evaluation seed, for the learning curve), written to
+    `path` (eval.csv); the evaluation with the lowest mean speed error and no
+    fall (the highest return on the figure-eight) is saved in `out/best/`."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _Eval(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.next_at = 0
+            self.rows: list[dict[str, Any]] = []
+            self.best: dict[str, Any] | None = None
+            self.first_bar: int | None = None
+            self.file = path.open("w", newline="")
+            self.writer = csv.writer(self.file)
+            self.writer.writerow(["env_steps", "wall_seconds", "eval_return", "eval_speed_error",
+                                  "eval_max_speed_error", "eval_falls", "meets_bar", "curve_return",
+                                  "curve_speed_error", "curve_fell"])
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_start(self) -> None:
+            # Runs before the first rollout too: the untrained policy's row.
+            if self.num_timesteps >= self.next_at:
+                self.evaluate()
+                self.next_at = self.num_timesteps + every
+
+        def _on_training_end(self) -> None:
+            if not self.rows or self.rows[-1]["env_steps"] != self.num_timesteps:
+                self.evaluate()
+            self.file.close()
+
+        def evaluate(self) -> None:
+            norm = None
+            if vecnorm is not None and vecnorm.norm_obs:
+                norm = lambda o: vecnorm.normalize_obs(o)  # noqa: E731 (frozen statistics at this point)
+
+            def act(o: Any) -> Any:
+                return self.model.predict(norm(o) if norm else o, deterministic=True)[0]
+
+            ev = run_episodes(act, env_id, target, config, seeds)
+            cv = run_episodes(act, env_id, target, config, [curve_seed]) if curve_seed is not None else None
+            row = {"env_steps": int(self.num_timesteps), "wall_seconds": time.perf_counter() - start,
+                   "eval_return": ev["mean_return"], "eval_speed_error": ev.get("mean_abs_speed_error"),
+                   "eval_max_speed_error": max(ev["speed_errors"]) if "speed_errors" in ev else None,
+                   "eval_falls": ev.get("falls"), "meets_bar": ev.get("meets_bar"),
+                   "curve_return": cv["mean_return"] if cv else None,
+                   "curve_speed_error": cv.get("mean_abs_speed_error") if cv else None,
+                   "curve_fell": cv.get("falls") if cv else None}
+            self.rows.append(row)
+            self.writer.writerow(["" if v is None else (f"{v:.6g}" if isinstance(v, float) else int(v))
+                                  for v in row.values()])
+            self.file.flush()
+            if row["meets_bar"] and self.first_bar is None:
+                self.first_bar = row["env_steps"]
+            if env_id == "figure-eight":
+                better = self.best is None or row["eval_return"] > self.best["eval_return"]
+            else:
+                better = not row["eval_falls"] and (self.best is None or
+                                                    row["eval_speed_error"] < self.best["eval_speed_error"])
+            if better:
+                self.best = row
+                (out / "best").mkdir(parents=True, exist_ok=True)
+                self.model.save(out / "best" / "model.zip")
+                if vecnorm is not None:
+                    vecnorm.save(str(out / "best" / "vecnormalize.pkl"))
+            if not quiet:
+                err = "" if row["eval_speed_error"] is None else (
+                    f", speed error {row['eval_speed_error']:.3f} (worst {row['eval_max_speed_error']:.3f}) m/s, "
+                    f"{row['eval_falls']} falls{', meets the bar' if row['meets_bar'] else ''}")
+                say(f"  eval at {row['env_steps']:>8} steps: return {row['eval_return']:.1f}{err}")
+
+    return _Eval()
+
+
+def ppo_settings(env_id: str, overrides: dict[str, Any] | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(SB3 PPO keyword arguments, this module's own settings) for `env_id`
+    with `overrides` (`--ppo KEY=VALUE`)."""
+    hp = {**PPO_DEFAULTS[env_id], **(overrides or {})}
+    own = {**OWN_DEFAULTS, **{k: hp.pop(k) for k in OWN_KEYS if k in hp}}
+    hidden = own["hidden"]
+    if isinstance(hidden, str):
+        try:
+            hidden = [int(w) for w in hidden.replace(",", "x").split("x")]
+        except ValueError:
+            raise ValueError(f"hidden={own['hidden']!r}: expected a width or widths like 200x200") from None
+    elif isinstance(hidden, int):
+        hidden = [hidden, hidden]
+    if not hidden or not all(1 <= w <= 1024 for w in hidden):
+        raise ValueError(f"hidden={own['hidden']!r}: widths must be 1-1024")
+    own["hidden"] = list(hidden)
+    if own["activation"] not in ("relu", "tanh"):
+        raise ValueError(f"activation={own['activation']!r}: expected relu or tanh")
+    if own["lr_schedule"] not in ("constant", "linear"):
+        raise ValueError(f"lr_schedule={own['lr_schedule']!r}: expected constant or linear")
+    return hp, own
 
 
 def run_ppo(env_id: str, controller: str, seed: int, steps: int, target: str, out: pathlib.Path, *,
             num_envs: int = 16, config: dict[str, Any] | None = None, tensorboard: str | None = None,
             eval_episodes: int = 3, batched: bool = True, quiet: bool = False,
-            ppo: dict[str, Any] | None = None) -> dict[str, Any]:
+            ppo: dict[str, Any] | None = None, eval_every: int = 0) -> dict[str, Any]:
     """Trains PPO on `env_id` with `controller` for `steps` env steps and
-    writes curve.csv, summary.json and model.zip into `out`."""
+    writes curve.csv, summary.json and model.zip (with vecnormalize.pkl when
+    observations or rewards are normalised) into `out`; with `eval_every` also
+    eval.csv (the deterministic policy every that many steps) and `best/`."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecMonitor
+    from stable_baselines3.common.callbacks import CallbackList
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     out.mkdir(parents=True, exist_ok=True)
     cfg = {"controller": controller, **(config or {})}
-    hp = {**PPO_DEFAULTS[env_id], **(ppo or {})}
-    hidden = int(hp.pop("hidden"))
-    log_std_init = float(hp.pop("log_std_init"))
-    venv = _timed(VecMonitor(make_venv(env_id, num_envs, target, seed, cfg, batched)))
+    hp, own = ppo_settings(env_id, ppo)
+    inner = VecMonitor(make_venv(env_id, num_envs, target, seed, cfg, batched))
+    vecnorm = None
+    if own["normalize_obs"] or own["normalize_reward"]:
+        vecnorm = VecNormalize(inner, norm_obs=bool(own["normalize_obs"]), norm_reward=bool(own["normalize_reward"]),
+                               gamma=float(hp.get("gamma", 0.99)))
+    venv = _timed(vecnorm if vecnorm is not None else inner)
+    lr = float(hp.pop("learning_rate"))
     start = time.perf_counter()
+    eval_seeds = [10_000 + i for i in range(eval_episodes)]
     try:
         model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, tensorboard_log=tensorboard,
-                    policy_kwargs={"net_arch": [hidden, hidden], "activation_fn": torch.nn.ReLU,
-                                   "log_std_init": log_std_init}, **hp)
-        eval_seeds = [10_000 + i for i in range(eval_episodes)]
-        untrained = evaluate(model, env_id, target, cfg, eval_seeds)["policy"] if eval_episodes > 0 else None
-        logger = curve_logger(out / "curve.csv", start, quiet)
+                    learning_rate=(lambda f: lr * f) if own["lr_schedule"] == "linear" else lr,
+                    policy_kwargs={"net_arch": own["hidden"],
+                                   "activation_fn": torch.nn.ReLU if own["activation"] == "relu" else torch.nn.Tanh,
+                                   "log_std_init": float(own["log_std_init"])}, **hp)
+        norm = (lambda o: vecnorm.normalize_obs(o)) if vecnorm is not None and vecnorm.norm_obs else None
+        untrained = evaluate(model, env_id, target, cfg, eval_seeds, norm)["policy"] if eval_episodes > 0 else None
+        callbacks = [curve_logger(out / "curve.csv", start, quiet)]
+        if eval_every > 0 and eval_episodes > 0:
+            callbacks.append(eval_logger(out / "eval.csv", eval_every, env_id, target, cfg, eval_seeds,
+                                         ARS_EVAL_SEED if env_id == "minitaur" else None, vecnorm, out, start, quiet))
         venv.env_seconds = 0.0
         learn_start = time.perf_counter()
-        model.learn(total_timesteps=steps, callback=logger, tb_log_name=f"{env_id}-{controller}-seed{seed}")
+        model.learn(total_timesteps=steps, callback=CallbackList(callbacks),
+                    tb_log_name=f"{env_id}-{controller}-seed{seed}")
         learn = time.perf_counter() - learn_start
         wall = time.perf_counter() - start
         env_seconds = venv.env_seconds
     finally:
         venv.close()
     model.save(out / "model.zip")
+    if vecnorm is not None:
+        vecnorm.save(str(out / "vecnormalize.pkl"))
+    logger = callbacks[0]
     summary = {
         "env": env_id, "controller": controller, "seed": seed, "config": cfg, "num_envs": num_envs,
         "batched_session": batched, "env_steps": int(model.num_timesteps), "wall_seconds": wall,
         "learn_seconds": learn, "env_steps_per_second": model.num_timesteps / learn, "env_wait_seconds": env_seconds,
-        "env_wait_share": env_seconds / learn, "ppo": {**hp, "hidden": [hidden, hidden], "activation": "relu", "log_std_init": log_std_init},
+        "env_wait_share": env_seconds / learn,
+        "ppo": {**hp, "learning_rate": lr, **own},
         "torch_threads": torch.get_num_threads(),
         "final_train_return": logger.rows[-1][2] if logger.rows else None,
         "first_train_return": logger.rows[0][2] if logger.rows else None,
     }
+    if len(callbacks) > 1:
+        ev = callbacks[1]
+        summary["eval_every"] = eval_every
+        summary["first_meets_bar_env_steps"] = ev.first_bar
+        summary["evaluations_meeting_bar"] = sum(1 for r in ev.rows if r["meets_bar"])
+        summary["evaluations"] = len(ev.rows)
+        summary["best_eval"] = ev.best
+        if ev.best is not None and eval_episodes > 0:
+            # The best evaluation was picked on the evaluation seeds: its
+            # policy is run again on seeds no evaluation saw.
+            best = PPO.load(out / "best" / "model.zip", device="cpu")
+            best_norm = None
+            if vecnorm is not None and vecnorm.norm_obs:
+                stats = VecNormalize.load(str(out / "best" / "vecnormalize.pkl"), inner)
+                best_norm = stats.normalize_obs
+            summary["best_confirm"] = run_episodes(
+                lambda o: best.predict(best_norm(o) if best_norm else o, deterministic=True)[0], env_id, target,
+                cfg, [CONFIRM_SEED + i for i in range(eval_episodes)])
+            summary["best_confirm"]["seeds"] = [CONFIRM_SEED + i for i in range(eval_episodes)]
     if eval_episodes > 0:
-        summary["eval"] = evaluate(model, env_id, target, cfg, eval_seeds)
+        summary["eval"] = evaluate(model, env_id, target, cfg, eval_seeds, norm)
         summary["eval"]["untrained_policy"] = untrained
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
@@ -257,6 +432,24 @@ def _parse_config(pairs: Sequence[str]) -> dict[str, Any]:
     return cfg
 
 
+def read_config_file(path: str) -> dict[str, Any]:
+    """The `[env]` table of a TOML file (`pmtg-ars optimize-tg`'s tg.toml, or
+    `pmtg-ars train --config-file`'s; its `[hyper]` table is ARS's, ignored here)."""
+    import tomllib
+
+    try:
+        with open(path, "rb") as f:
+            doc = tomllib.load(f)
+    except OSError as e:
+        raise SystemExit(f"--config-file {path}: {e.strerror}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise SystemExit(f"--config-file {path}: {e}") from None
+    env = doc.get("env", {})
+    if not isinstance(env, dict):
+        raise SystemExit(f"--config-file {path}: [env] must be a table")
+    return dict(env)
+
+
 def randomize_config(spec: str) -> dict[str, float]:
     """`--randomize KEY=LOW:HIGH,...` as config keys (`pmtg_client.randomize_config`)."""
     try:
@@ -275,7 +468,15 @@ def _experiment(args: argparse.Namespace) -> int:
         if c not in CONTROLLERS[env_id]:
             raise SystemExit(f"--controllers: {c!r} is not one of {', '.join(CONTROLLERS[env_id])}")
     seeds = [int(s) for s in args.seeds.split(",")]
-    config = _parse_config(args.config)
+    config: dict[str, Any] = {}
+    if args.config_file:
+        config.update(read_config_file(args.config_file))
+    config.update(_parse_config(args.config))
+    ppo = _parse_config(args.ppo)
+    try:
+        ppo_settings(env_id, ppo)
+    except ValueError as e:
+        raise SystemExit(f"--ppo: {e}") from None
     if getattr(args, "randomize", None):
         config.update(randomize_config(args.randomize))
     root = pathlib.Path(args.out)
@@ -286,7 +487,8 @@ def _experiment(args: argparse.Namespace) -> int:
                 run_dir = root / f"{c}-seed{s}"
                 say(f"{env_id} {c} seed {s}: PPO for {args.steps} env steps, {args.num_envs} envs -> {run_dir}")
                 r = run_ppo(env_id, c, s, args.steps, target, run_dir, num_envs=args.num_envs, config=config,
-                            tensorboard=args.tensorboard, eval_episodes=args.eval_episodes, quiet=args.quiet)
+                            tensorboard=args.tensorboard, eval_episodes=args.eval_episodes, quiet=args.quiet,
+                            ppo=ppo, eval_every=args.eval_every)
                 ev = r.get("eval", {}).get("policy", {})
                 say(f"  done in {r['wall_seconds']:.0f} s ({r['env_steps_per_second']:.0f} env steps/s, "
                     f"{100 * r['env_wait_share']:.0f}% waiting on the server); eval return "
@@ -303,8 +505,9 @@ def _write_table(root: pathlib.Path, env_id: str, rows: list[dict[str, Any]]) ->
         lines += ["| controller | seeds | env steps | eval return | fraction of zero-action return | "
                   "distance per step (m) |", "|---|---|---|---|---|---|"]
     else:
-        lines += ["| controller | seeds | env steps | eval return | mean abs speed error (m/s) | falls |",
-                  "|---|---|---|---|---|---|"]
+        lines += ["| controller | seeds | env steps | eval return | mean abs speed error (m/s) | falls | "
+                  "bar first met (env steps) | best evaluation: speed error, on unseen seeds |",
+                  "|---|---|---|---|---|---|---|---|"]
 
     def fmt(vals: list[float], p: int = 3) -> str:
         return f"{statistics.median(vals):.{p}f} ({min(vals):.{p}f} to {max(vals):.{p}f})"
@@ -322,7 +525,13 @@ def _write_table(root: pathlib.Path, env_id: str, rows: list[dict[str, Any]]) ->
         else:
             err = [r["eval"]["policy"]["mean_abs_speed_error"] for r in rs]
             falls = sum(r["eval"]["policy"]["falls"] for r in rs)
-            lines.append(f"| {LABELS[c]} (`{c}`) | {len(rs)} | {steps} | {fmt(ret, 1)} | {fmt(err)} | {falls} |")
+            bar = ", ".join("not met" if r.get("first_meets_bar_env_steps") is None else
+                            str(r["first_meets_bar_env_steps"]) for r in rs) if "evaluations" in rs[0] else "-"
+            best = ", ".join(
+                f"{r['best_eval']['eval_speed_error']:.3f}, {r['best_confirm']['mean_abs_speed_error']:.3f} "
+                f"({r['best_confirm']['falls']} falls)" for r in rs if r.get("best_confirm")) or "-"
+            lines.append(f"| {LABELS[c]} (`{c}`) | {len(rs)} | {steps} | {fmt(ret, 1)} | {fmt(err)} | {falls} | {bar} | "
+                         f"{best} |")
     if env_id == "figure-eight" and rows and "eval" in rows[0]:
         z = rows[0]["eval"]["zero_action"]
         lines += ["", f"A policy that does nothing (action 0) returns {z['mean_return']:.1f} "
@@ -411,6 +620,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         e.add_argument("--steps", type=int, default=steps, help=f"env steps per run (default {steps})")
         e.add_argument("--num-envs", type=int, default=16, help="envs in the batched session (default 16)")
         e.add_argument("--config", action="append", default=[], metavar="KEY=VALUE", help="env config (repeatable)")
+        e.add_argument("--config-file", metavar="TOML", help="env config from a TOML file's [env] table (e.g. "
+                       "docs/results/tg-walk/tg.toml); --config keys override it")
+        e.add_argument("--ppo", action="append", default=[], metavar="KEY=VALUE",
+                       help="PPO setting (repeatable): SB3 PPO's keyword arguments (n_steps, batch_size, gamma, "
+                            "use_sde, sde_sample_freq, clip_range, ...) or hidden=200x200, activation=relu|tanh, "
+                            "log_std_init, normalize_obs, normalize_reward, lr_schedule=constant|linear")
+        e.add_argument("--eval-every", type=int, default=0, metavar="STEPS",
+                       help="evaluate the deterministic policy every STEPS env steps into eval.csv and keep the "
+                            "best in best/ (default 0: only at the end)")
         if env_id == "minitaur":
             e.add_argument("--randomize", metavar="SPEC",
                            help="domain randomisation KEY=LOW:HIGH,... (friction, mass_scale, motor_strength, latency, "
