@@ -3,8 +3,9 @@
 //!
 //! Each session sits behind its own FIFO async mutex, so the requests of one
 //! session apply in arrival order while different sessions run in parallel.
-//! The domain call itself runs on tokio's blocking pool, so a heavy step
-//! never stalls the runtime's workers. A panic inside a call is caught, the
+//! The domain call itself runs on a stepper thread (moderate calls, when one
+//! is idle: `steppers`) or on tokio's blocking pool, so a heavy step never
+//! stalls the runtime's workers. A panic inside a call is caught, the
 //! session is dropped (its state may be broken), and the caller gets INTERNAL.
 
 use std::collections::HashMap;
@@ -117,7 +118,7 @@ pub(crate) enum CallKind {
 }
 
 /// Marks the session's state unknown if the awaiting call is dropped
-/// (client deadline, cancellation) while its work runs on the blocking pool.
+/// (client deadline, cancellation) while its work runs off the runtime.
 struct CutOffGuard<'a> {
     entry: &'a Entry,
     armed: bool,
@@ -352,8 +353,9 @@ impl Registry {
         }
     }
 
-    /// Runs `f` on session `id`: in order with the session's other calls, on
-    /// the blocking pool, with panics turned into INTERNAL (and the session dropped).
+    /// Runs `f` on session `id`: in order with the session's other calls, on a
+    /// stepper thread or the blocking pool, with panics turned into INTERNAL
+    /// (and the session dropped).
     ///
     /// Heavy calls get at most `call_timeout`: past it the caller gets
     /// DEADLINE_EXCEEDED, and since the work still finishes in the
