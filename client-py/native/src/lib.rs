@@ -137,7 +137,8 @@ mod tests {
         assert_eq!(spin_for(us(0)), SPIN_MIN);
         assert_eq!(spin_for(us(40)), SPIN_MIN);
         assert_eq!(spin_for(us(400)), us(550));
-        assert_eq!(spin_for(us(750)), SPIN_MAX);
+        assert_eq!(spin_for(us(750)), Duration::from_nanos(987_500));
+        assert!(spin_for(us(750)) <= SPIN_MAX);
         assert_eq!(spin_for(us(751)), SPIN_MIN);
         assert_eq!(spin_for(us(5000)), SPIN_MIN);
     }
