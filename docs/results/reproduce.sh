@@ -50,7 +50,11 @@ fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
   $PY -m pmtg_train figure-eight --steps 600000 --seeds 0,1,2 --out runs/ppo-figure-eight --quiet
-  $PY -m pmtg_train minitaur --steps 1000000 --seeds 0 --out runs/ppo-minitaur --quiet
+  # Session 11: the pmtg controller with the tuned defaults (PPO_DEFAULTS["minitaur"]:
+  # VecNormalize, linear lr decay, gSDE), the optimised walk TG and the sharper
+  # speed reward; an evaluation every 50,000 steps, the best kept in best/.
+  $PY -m pmtg_train minitaur --controllers pmtg --steps 1500000 --seeds 0,1,2 --eval-every 50000 \
+    --config-file docs/results/tg-walk/tg.toml --config sigma_ratio=0.25 --out runs/ppo-minitaur-s11 --quiet
 fi
 
 if [ "$what" = figures ] || [ "$what" = all ]; then

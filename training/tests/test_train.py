@@ -85,3 +85,23 @@ def test_ppo_settings_and_config_files_are_checked(tmp_path):
     f.write_text("[env\n")
     with pytest.raises(SystemExit, match="--config-file"):
         read_config_file(str(f))
+
+
+def test_plot_learners_reads_ppo_and_ars_curves(tmp_path):
+    from pmtg_train.ppo import plot_learners
+
+    run = tmp_path / "ppo" / "pmtg-seed0"
+    run.mkdir(parents=True)
+    (run / "eval.csv").write_text("env_steps,wall_seconds,eval_return,eval_speed_error,eval_max_speed_error,"
+                                  "eval_falls,meets_bar,curve_return,curve_speed_error,curve_fell\n"
+                                  "0,1,100,0.3,0.3,0,0,90,0.31,0\n50000,2,200,0.07,0.08,0,1,210,0.06,0\n")
+    ars = tmp_path / "ars.csv"
+    ars.write_text("iteration,rollouts,wall_seconds,mean_return,max_return,eval_return,eval_steps,eval_fell,"
+                   "eval_speed_error,control_steps\n1,16,1,1,1,800,2500,0,0.2,40000\n2,32,2,1,1,900,2500,0,0.1,80000\n")
+    out = tmp_path / "chart.png"
+    plot_learners([f"PPO=ppo:{tmp_path / 'ppo'}", f"ARS=ars:{ars}"], str(out))
+    assert out.stat().st_size > 10_000
+    for bad, msg in ((f"PPO={tmp_path}", "LABEL=ppo"), (f"X=sac:{ars}", "kind 'sac'"),
+                     (f"X=ppo:{tmp_path / 'none'}", "no eval.csv")):
+        with pytest.raises(SystemExit, match=msg):
+            plot_learners([bad], str(out))

@@ -41,10 +41,18 @@ PPO_DEFAULTS: dict[str, dict[str, Any]] = {
     # 64 steps per update, lr 1e-3 and an initial action std of e^-1 reached -27.
     "figure-eight": {"n_steps": 64, "batch_size": 256, "n_epochs": 10, "learning_rate": 1e-3, "gamma": 0.99,
                      "gae_lambda": 0.95, "ent_coef": 0.0, "hidden": 64, "log_std_init": -1.0},
-    # Action std e^-1.5 = 0.22: the residuals are bounded by 0.3 rad, so SB3's
-    # default std of 1 would be mostly clipping noise.
-    "minitaur": {"n_steps": 512, "batch_size": 512, "n_epochs": 10, "learning_rate": 3e-4, "gamma": 0.995,
-                 "gae_lambda": 0.95, "ent_coef": 0.0, "hidden": 64, "log_std_init": -1.5},
+    # Session 11's tuning on the pmtg controller (docs/python-client.md): with
+    # observations and rewards normalised (VecNormalize), the learning rate
+    # decayed linearly to 0, and state-dependent exploration (gSDE, a new noise
+    # matrix every 4 steps, initial log std -3.5: smooth, small perturbations
+    # instead of independent per-step noise), the deterministic policy met the
+    # bar from 516k env steps in seed 0. Session 10's settings (512 samples per
+    # update, per-step noise of std e^-1.5, nothing normalised) reached 0.146 m/s
+    # in 1M steps. The runs also set the env's sigma_ratio=0.25 (a sharper
+    # speed reward) and the optimised walk TG: docs/results/reproduce.sh.
+    "minitaur": {"n_steps": 512, "batch_size": 2048, "n_epochs": 10, "learning_rate": 3e-4, "gamma": 0.995,
+                 "gae_lambda": 0.95, "ent_coef": 0.0, "hidden": 64, "log_std_init": -3.5, "use_sde": True,
+                 "sde_sample_freq": 4, "normalize_obs": True, "normalize_reward": True, "lr_schedule": "linear"},
 }
 #: Settings this module handles itself (the rest go to SB3's PPO): the hidden
 #: layers' width (an int, or "W1xW2" / a list), their activation, the initial
@@ -579,6 +587,68 @@ def plot(roots: Sequence[str], out: str, title: str | None = None) -> None:
     say(f"wrote {out}")
 
 
+def _learner_curves(kind: str, paths: Sequence[str], metric: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(env steps, metric) per run: PPO run folders (their eval.csv, the
+    `curve_*` columns: pmtg-ars's evaluation episode) or pmtg-ars curve.csv
+    files (control_steps against eval_*)."""
+    col = {"speed_error": ("curve_speed_error", "eval_speed_error"), "return": ("curve_return", "eval_return")}[metric]
+    out = []
+    for path in paths:
+        pth = pathlib.Path(path)
+        if kind == "ppo":
+            files = [pth / "eval.csv"] if (pth / "eval.csv").exists() else sorted(pth.glob("*/eval.csv"))
+            xcol, ycol = "env_steps", col[0]
+        elif kind == "ars":
+            files = [pth / "curve.csv"] if pth.is_dir() else [pth]
+            xcol, ycol = "control_steps", col[1]
+        else:
+            raise SystemExit(f"--series: kind {kind!r} is not ppo or ars")
+        if not files or not all(f.exists() for f in files):
+            raise SystemExit(f"--series: no {'eval.csv' if kind == 'ppo' else 'curve.csv'} at {path}")
+        for f in files:
+            with f.open() as fh:
+                rows = [r for r in csv.DictReader(fh) if r.get(ycol, "") != ""]
+            if not rows:
+                raise SystemExit(f"--series: {f} has no {ycol} values")
+            out.append((np.array([float(r[xcol]) for r in rows]), np.array([float(r[ycol]) for r in rows])))
+    return out
+
+
+def plot_learners(series: Sequence[str], out: str, metric: str = "speed_error", title: str | None = None,
+                  bar: float | None = 0.08) -> None:
+    """Median and min-max band over runs per learner, against env steps:
+    `LABEL=ppo:DIR,DIR` (python -m pmtg_train runs with --eval-every) or
+    `LABEL=ars:CURVE.csv,...` (pmtg-ars train). Both are evaluated on the same
+    fixed-seed episode (1000003), deterministically."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
+    for spec in series:
+        label, sep, rest = spec.partition("=")
+        kind, sep2, paths = rest.partition(":")
+        if not sep or not sep2 or not paths:
+            raise SystemExit(f"--series {spec!r}: expected LABEL=ppo:DIR,... or LABEL=ars:FILE,...")
+        curves = _learner_curves(kind, paths.split(","), metric)
+        grid = np.linspace(max(x[0] for x, _ in curves), min(x[-1] for x, _ in curves), 200)
+        ys = np.array([np.interp(grid, x, y) for x, y in curves])
+        line, = ax.plot(grid, np.median(ys, axis=0), label=f"{label} ({len(curves)} runs)")
+        if len(curves) > 1:
+            ax.fill_between(grid, ys.min(axis=0), ys.max(axis=0), alpha=0.2, color=line.get_color())
+    if metric == "speed_error" and bar is not None:
+        ax.axhline(bar, color="k", ls="--", lw=0.8, label=f"success bar ({bar} m/s)")
+    ax.set_xlabel("environment steps (training)")
+    ax.set_ylabel("mean abs speed error (m/s)" if metric == "speed_error" else "episode return")
+    ax.set_title(title or "Minitaur slow walk, deterministic, episode 1000003 (median, min-max)", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out)
+    say(f"wrote {out}")
+
+
 def bench(args: argparse.Namespace) -> int:
     """PPO env steps/s with one batched session of N envs vs SB3's DummyVecEnv
     of N single-env clients, and the share of wall time waiting on the server."""
@@ -643,6 +713,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     pl.add_argument("roots", nargs="+", help="folders written by the figure-eight / minitaur commands")
     pl.add_argument("--out", default="ppo-curves.png")
     pl.add_argument("--title")
+    pla = sub.add_parser("plot-learners", help="PPO (--eval-every runs) and pmtg-ars curves on one chart")
+    pla.add_argument("--series", action="append", required=True, metavar="LABEL=ppo:DIR,...|LABEL=ars:CSV,...")
+    pla.add_argument("--metric", choices=("speed_error", "return"), default="speed_error")
+    pla.add_argument("--out", default="learners.png")
+    pla.add_argument("--title")
     b = sub.add_parser("bench", help="batched session vs DummyVecEnv of single clients under PPO")
     b.add_argument("--env", default="figure-eight", choices=sorted(CONTROLLERS))
     b.add_argument("--steps", type=int, default=16384)
@@ -654,6 +729,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.command == "plot":
         plot(args.roots, args.out, args.title)
+        return 0
+    if args.command == "plot-learners":
+        plot_learners(args.series, args.out, args.metric, args.title)
         return 0
     if args.command == "bench":
         return bench(args)
