@@ -67,15 +67,24 @@ if [ "$what" = figures ] || [ "$what" = all ]; then
     done
   done
   mkdir -p $R/ppo-figure-eight $R/ppo-minitaur
-  for d in runs/ppo-figure-eight/*/ runs/ppo-minitaur/*/; do
-    dest=$R/$(basename "$(dirname "$d")")/$(basename "$d")
+  for d in runs/ppo-figure-eight/*/; do
+    dest=$R/ppo-figure-eight/$(basename "$d")
     mkdir -p "$dest"; cp "$d"/curve.csv "$d"/summary.json "$dest"/
   done
   cp runs/ppo-figure-eight/summary.md $R/ppo-figure-eight/summary.md
-  cp runs/ppo-minitaur/summary.md $R/ppo-minitaur/summary.md
   $PY -m pmtg_train plot runs/ppo-figure-eight --out $R/ppo-figure-eight-curves.png \
     --title "Figure-eight: PPO learning curves (median, min-max, 3 seeds)"
-  $PY $R/stochastic_eval.py runs/ppo-minitaur $R/ppo-minitaur/stochastic-eval.json
-  $PY -m pmtg_train plot runs/ppo-minitaur --out $R/ppo-minitaur-curves.png \
-    --title "Minitaur slow walk: PPO learning curves (seed 0)"
+  # The Minitaur (session 11): each run's best evaluation as model.zip with its
+  # VecNormalize statistics, the final one beside it, and the curves.
+  for d in runs/ppo-minitaur-s11/*/; do
+    dest=$R/ppo-minitaur/$(basename "$d")
+    mkdir -p "$dest"
+    cp "$d"/curve.csv "$d"/eval.csv "$d"/summary.json "$dest"/
+    cp "$d"/best/model.zip "$d"/best/vecnormalize.pkl "$dest"/
+    cp "$d"/model.zip "$dest"/final-model.zip; cp "$d"/vecnormalize.pkl "$dest"/final-vecnormalize.pkl
+  done
+  cp runs/ppo-minitaur-s11/summary.md $R/ppo-minitaur/summary.md
+  $PY -m pmtg_train plot-learners --out $R/ppo-minitaur-learners.png \
+    --series "PMTG + PPO=ppo:runs/ppo-minitaur-s11/pmtg-seed0,runs/ppo-minitaur-s11/pmtg-seed1,runs/ppo-minitaur-s11/pmtg-seed2" \
+    --series "PMTG + ARS=ars:$R/minitaur-walk-pmtg-tg25-seed1.csv,$R/minitaur-walk-pmtg-tg25-seed2.csv,$R/minitaur-walk-pmtg-tg25-seed3.csv"
 fi
