@@ -53,7 +53,8 @@ if [ "$what" = ppo ] || [ "$what" = all ]; then
   # Session 11: the pmtg controller with the tuned defaults (PPO_DEFAULTS["minitaur"]:
   # VecNormalize, linear lr decay, gSDE), the optimised walk TG and the sharper
   # speed reward; an evaluation every 50,000 steps, the best kept in best/.
-  $PY -m pmtg_train minitaur --controllers pmtg --steps 1500000 --seeds 0,1,2 --eval-every 50000 \
+  # Vanilla PPO (reactive) with the same settings and budget (seeds 0-1 in session 11).
+  $PY -m pmtg_train minitaur --controllers pmtg,reactive --steps 1500000 --seeds 0,1,2 --eval-every 50000 \
     --config-file docs/results/tg-walk/tg.toml --config sigma_ratio=0.25 --out runs/ppo-minitaur-s11 --quiet
 fi
 
@@ -86,5 +87,7 @@ if [ "$what" = figures ] || [ "$what" = all ]; then
   cp runs/ppo-minitaur-s11/summary.md $R/ppo-minitaur/summary.md
   $PY -m pmtg_train plot-learners --out $R/ppo-minitaur-learners.png \
     --series "PMTG + PPO=ppo:runs/ppo-minitaur-s11/pmtg-seed0,runs/ppo-minitaur-s11/pmtg-seed1,runs/ppo-minitaur-s11/pmtg-seed2" \
-    --series "PMTG + ARS=ars:$R/minitaur-walk-pmtg-tg25-seed1.csv,$R/minitaur-walk-pmtg-tg25-seed2.csv,$R/minitaur-walk-pmtg-tg25-seed3.csv"
+    --series "Vanilla PPO=ppo:$(ls -d runs/ppo-minitaur-s11/reactive-seed* | paste -sd,)" \
+    --series "PMTG + ARS=ars:$R/minitaur-walk-pmtg-tg25-seed1.csv,$R/minitaur-walk-pmtg-tg25-seed2.csv,$R/minitaur-walk-pmtg-tg25-seed3.csv" \
+    --series "Vanilla ARS=ars:$R/minitaur-walk-vanilla-seed1.csv,$R/minitaur-walk-vanilla-seed2.csv,$R/minitaur-walk-vanilla-seed3.csv"
 fi
