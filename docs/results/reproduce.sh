@@ -53,7 +53,7 @@ if [ "$what" = ppo ] || [ "$what" = all ]; then
   # Session 11: the pmtg controller with the tuned defaults (PPO_DEFAULTS["minitaur"]:
   # VecNormalize, linear lr decay, gSDE), the optimised walk TG and the sharper
   # speed reward; an evaluation every 50,000 steps, the best kept in best/.
-  # Vanilla PPO (reactive) with the same settings and budget (seeds 0-1 in session 11).
+  # Vanilla PPO (reactive) with the same settings and budget.
   $PY -m pmtg_train minitaur --controllers pmtg,reactive --steps 1500000 --seeds 0,1,2 --eval-every 50000 \
     --config-file docs/results/tg-walk/tg.toml --config sigma_ratio=0.25 --out runs/ppo-minitaur-s11 --quiet
 fi
