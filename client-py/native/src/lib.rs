@@ -125,7 +125,6 @@ fn spin_for(typical: Duration) -> Duration {
     }
 }
 
-/// One connection to a pmtg server.
 #[cfg(test)]
 mod tests {
     use super::{SPIN_MAX, SPIN_MIN, spin_for};
@@ -144,6 +143,7 @@ mod tests {
     }
 }
 
+/// One connection to a pmtg server.
 #[pyclass(module = "pmtg_client._native")]
 struct Channel {
     driver: Arc<Driver>,

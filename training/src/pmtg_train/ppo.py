@@ -180,18 +180,25 @@ def speed_bar(config: dict[str, Any]) -> float:
 
 
 def evaluate(model: Any, env_id: str, target: str, config: dict[str, Any], seeds: Sequence[int],
-             normalize_obs: Any = None) -> dict[str, Any]:
+             vecnorm: Any = None) -> dict[str, Any]:
     """Deterministic episodes of `model`, and of a policy that does nothing
-    (action 0) on the same seeds. `normalize_obs` (VecNormalize's, frozen) maps
-    the env's observations to the model's inputs."""
+    (action 0) on the same seeds. `vecnorm` (a VecNormalize) maps the env's
+    observations to the model's inputs when it normalises them."""
     out: dict[str, Any] = {"seeds": list(seeds)}
-    out["policy"] = run_episodes(lambda o: model.predict(normalize_obs(o) if normalize_obs else o,
-                                                         deterministic=True)[0],
-                                 env_id, target, config, seeds)
+    out["policy"] = run_episodes(deterministic_policy(model, vecnorm), env_id, target, config, seeds)
     out["zero_action"] = run_episodes(None, env_id, target, config, seeds)
     if env_id == "figure-eight":
         out["return_fraction_of_zero_action"] = out["policy"]["mean_return"] / out["zero_action"]["mean_return"]
     return out
+
+
+def deterministic_policy(model: Any, vecnorm: Any = None) -> Any:
+    """`obs -> action`: `model`'s deterministic action, its input normalised
+    by `vecnorm` (a VecNormalize, its current statistics) when that
+    normalises observations."""
+    if vecnorm is not None and vecnorm.norm_obs:
+        return lambda o: model.predict(vecnorm.normalize_obs(o), deterministic=True)[0]
+    return lambda o: model.predict(o, deterministic=True)[0]
 
 
 def run_episodes(act: Any, env_id: str, target: str, config: dict[str, Any], seeds: Sequence[int]) -> dict[str, Any]:
@@ -269,13 +276,7 @@ def eval_logger(path: pathlib.Path, every: int, env_id: str, target: str, config
             self.file.close()
 
         def evaluate(self) -> None:
-            norm = None
-            if vecnorm is not None and vecnorm.norm_obs:
-                norm = lambda o: vecnorm.normalize_obs(o)  # noqa: E731 (frozen statistics at this point)
-
-            def act(o: Any) -> Any:
-                return self.model.predict(norm(o) if norm else o, deterministic=True)[0]
-
+            act = deterministic_policy(self.model, vecnorm)
             ev = run_episodes(act, env_id, target, config, seeds)
             cv = run_episodes(act, env_id, target, config, [curve_seed]) if curve_seed is not None else None
             row = {"env_steps": int(self.num_timesteps), "wall_seconds": time.perf_counter() - start,
@@ -365,8 +366,7 @@ def run_ppo(env_id: str, controller: str, seed: int, steps: int, target: str, ou
                     policy_kwargs={"net_arch": own["hidden"],
                                    "activation_fn": torch.nn.ReLU if own["activation"] == "relu" else torch.nn.Tanh,
                                    "log_std_init": float(own["log_std_init"])}, **hp)
-        norm = (lambda o: vecnorm.normalize_obs(o)) if vecnorm is not None and vecnorm.norm_obs else None
-        untrained = evaluate(model, env_id, target, cfg, eval_seeds, norm)["policy"] if eval_episodes > 0 else None
+        untrained = evaluate(model, env_id, target, cfg, eval_seeds, vecnorm)["policy"] if eval_episodes > 0 else None
         callbacks = [curve_logger(out / "curve.csv", start, quiet)]
         if eval_every > 0 and eval_episodes > 0:
             callbacks.append(eval_logger(out / "eval.csv", eval_every, env_id, target, cfg, eval_seeds,
@@ -405,16 +405,12 @@ def run_ppo(env_id: str, controller: str, seed: int, steps: int, target: str, ou
             # The best evaluation was picked on the evaluation seeds: its
             # policy is run again on seeds no evaluation saw.
             best = PPO.load(out / "best" / "model.zip", device="cpu")
-            best_norm = None
-            if vecnorm is not None and vecnorm.norm_obs:
-                stats = VecNormalize.load(str(out / "best" / "vecnormalize.pkl"), inner)
-                best_norm = stats.normalize_obs
-            summary["best_confirm"] = run_episodes(
-                lambda o: best.predict(best_norm(o) if best_norm else o, deterministic=True)[0], env_id, target,
-                cfg, [CONFIRM_SEED + i for i in range(eval_episodes)])
+            stats = VecNormalize.load(str(out / "best" / "vecnormalize.pkl"), inner) if vecnorm is not None else None
+            summary["best_confirm"] = run_episodes(deterministic_policy(best, stats), env_id, target, cfg,
+                                                   [CONFIRM_SEED + i for i in range(eval_episodes)])
             summary["best_confirm"]["seeds"] = [CONFIRM_SEED + i for i in range(eval_episodes)]
     if eval_episodes > 0:
-        summary["eval"] = evaluate(model, env_id, target, cfg, eval_seeds, norm)
+        summary["eval"] = evaluate(model, env_id, target, cfg, eval_seeds, vecnorm)
         summary["eval"]["untrained_policy"] = untrained
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
