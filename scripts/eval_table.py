@@ -8,7 +8,10 @@ suite, run by a pmtg-server, with the reports' digests.
 
 Policies: every ARS policy file under docs/results (linear and MLP), the PPO
 models under docs/results/ppo-models (each `NAME.zip` with `NAME.json` saying
-its env and controller), the zero policy and a seeded random one. A policy
+its env and controller) and under docs/results/ppo-minitaur (each run folder's
+`model.zip`, the best evaluation, and `final-model.zip`, with their
+`vecnormalize.pkl` / `final-vecnormalize.pkl` observation statistics and the
+run's `summary.json`), the zero policy and a seeded random one. A policy
 runs on every suite of its env whose observation and action shapes it fits
 (the Minitaur's vanilla policies fit none of the PMTG suites: "n/a").
 
@@ -74,10 +77,43 @@ def run_ars(ars: str, target: str, suite: str, policy: str) -> str:
         return out.read_text()
 
 
+class NormalizedModel:
+    """A PPO model whose observations go through frozen VecNormalize
+    statistics first (the training run's), as the model saw them."""
+
+    def __init__(self, model, vecnorm_pkl: pathlib.Path):
+        import pickle
+
+        with open(vecnorm_pkl, "rb") as f:
+            self.vecnorm = pickle.load(f)  # what VecNormalize.load reads, without an env
+        self.model = model
+
+    def predict(self, obs, deterministic: bool = True):
+        obs = self.vecnorm.normalize_obs(obs) if self.vecnorm.norm_obs else obs
+        return self.model.predict(obs, deterministic=deterministic)
+
+
+def ppo_models() -> list[tuple[str, dict, pathlib.Path]]:
+    """(row label, {"env", "controller"}, model zip) of every committed PPO model."""
+    out = []
+    results = ROOT / "docs" / "results"
+    for meta in sorted((results / "ppo-models").glob("*.json")):
+        out.append((f"ppo-models/{meta.stem}.zip", json.loads(meta.read_text()), meta.with_suffix(".zip")))
+    for summary in sorted((results / "ppo-minitaur").glob("*/summary.json")):
+        m = json.loads(summary.read_text())
+        for name in ("model.zip", "final-model.zip"):
+            if (summary.parent / name).is_file():
+                out.append((str((summary.parent / name).relative_to(results)), m, summary.parent / name))
+    return out
+
+
 def run_ppo(target: str, suite: str, model_zip: pathlib.Path) -> str:
     from stable_baselines3 import PPO
 
     model = PPO.load(model_zip, device="cpu")
+    stats = model_zip.with_name(model_zip.name.replace("model.zip", "vecnormalize.pkl"))
+    if stats.is_file():
+        model = NormalizedModel(model, stats)
     return pmtg_client.evaluate_model(model, suite, target=target, client=f"eval_table.py, PPO {model_zip.name}").text
 
 
@@ -126,16 +162,14 @@ def main() -> int:
                 label = f"{s.env_id}: {name}"
                 rows[label] = s.env_id
                 jobs.append((label, s.id, "ars", name))
-            for meta in sorted((ROOT / "docs" / "results" / "ppo-models").glob("*.json")):
-                m = json.loads(meta.read_text())
-                label = f"ppo-models/{meta.stem}.zip"
+            for label, m, model_zip in ppo_models():
                 if m["env"] != s.env_id:
                     continue
                 rows[label] = m["env"]
                 if a.no_ppo:
                     na.add((label, s.id))
                 elif m["controller"] == controller:
-                    jobs.append((label, s.id, "ppo", meta.with_suffix(".zip")))
+                    jobs.append((label, s.id, "ppo", model_zip))
                 else:
                     na.add((label, s.id))
         say(f"{len(jobs)} suite runs on pmtg-server {server} at {srv.address}, {a.jobs} at a time")

@@ -55,10 +55,13 @@ fn a_restored_figure_eight_continues_bit_for_bit() {
 
 #[test]
 fn a_restored_minitaur_continues_bit_for_bit() {
-    // Randomised, with latency (a history buffer) and pushes, mid-episode.
+    // Randomised, with latency (a history buffer), pushes and a chassis
+    // shake (its tones), mid-episode.
     let o = Overrides::from([
         ("episode_seconds".to_owned(), Value::Number(20.0)),
         ("randomize_friction".to_owned(), Value::Number(0.2)),
+        ("shake_pitch_torque".to_owned(), Value::Number(1.0)),
+        ("randomize_shake_pitch_torque".to_owned(), Value::Number(0.5)),
         ("latency".to_owned(), Value::Number(0.01)),
         ("imu_noise".to_owned(), Value::Number(0.01)),
     ]);

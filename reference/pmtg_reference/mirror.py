@@ -213,6 +213,11 @@ class MirrorEnv:
     def __init__(self, config: dict | None = None, **reference_overrides):
         self.c = resolve(config)
         c = self.c
+        shaken = [k for k in ("shake_roll_torque", "shake_pitch_torque") if float(c.get(k, 0.0)) > 0.0]
+        if shaken:
+            # A training disturbance (a torque on the chassis this mirror does
+            # not apply): run the policy without it, as transfer.nominal does.
+            raise ValueError(f"{', '.join(shaken)} > 0: the chassis shake is a training disturbance the mirror does not apply; drop it from the config")
         self.ctl = Controller(c)
         self.v_max = c["v_max"]
         self.sigma = c["sigma_ratio"] * c["v_max"]

@@ -105,3 +105,52 @@ def test_plot_learners_reads_ppo_and_ars_curves(tmp_path):
                      (f"X=ppo:{tmp_path / 'none'}", "no eval.csv")):
         with pytest.raises(SystemExit, match=msg):
             plot_learners([bad], str(out))
+
+
+def test_an_exported_policy_file_acts_as_the_model(target, tmp_path):
+    """export-policy writes a pmtg-ars policy file (format 2, an MLP) whose
+    math, done with numpy as docs/training-ars.md writes it, gives the PPO
+    model's deterministic action on its normalised observation."""
+    import json
+
+    import numpy as np
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    import pmtg_client
+
+    cfg = {"episode_seconds": 1.0}
+    out = tmp_path / "m"
+    run_ppo("minitaur", "pmtg", 0, 1024, target, out, num_envs=4, eval_episodes=1, quiet=True, config=cfg,
+            ppo={"n_steps": 256, "batch_size": 256, "normalize_obs": True, "hidden": "16x8", "use_sde": True})
+    policy = tmp_path / "policy.json"
+    assert main(["export-policy", str(out), "--out", str(policy)]) == 0
+    p = json.loads(policy.read_text())
+    assert (p["format"], p["env"], p["architecture"], p["output"]) == (2, "minitaur", "mlp:16,8:relu", "clip")
+    assert p["config"]["controller"] == "pmtg" and p["obs_clip_dropped"] == 10.0
+
+    venv = pmtg_client.make_sb3_vec_env("minitaur", 1, target=target, normalize_actions=False,
+                                        controller="pmtg", **cfg)
+    try:
+        stats = VecNormalize.load(str(out / "vecnormalize.pkl"), venv)
+        low, high = venv.action_space.low.astype(np.float64), venv.action_space.high.astype(np.float64)
+        olow, ohigh = venv.observation_space.low, venv.observation_space.high
+    finally:
+        venv.close()
+    model = PPO.load(out / "model.zip", device="cpu")
+    rng = np.random.default_rng(0)
+    mean, std = np.array(p["obs_mean"]), np.array(p["obs_std"])
+    worst = 0.0
+    for _ in range(200):
+        # Observations the robot sees: about the statistics' spread (VecNormalize clips at 10 std).
+        obs = np.clip(mean + std * rng.normal(size=mean.shape), olow, ohigh).astype(np.float32)
+        want = np.clip(model.predict(stats.normalize_obs(obs), deterministic=True)[0], low, high)
+        x = (obs.astype(np.float64) - mean) / std
+        for i, layer in enumerate(p["layers"]):
+            x = np.array(layer["weights"]) @ x + np.array(layer["bias"])
+            if i < len(p["layers"]) - 1:
+                x = np.maximum(x, 0.0)
+        worst = max(worst, float(np.max(np.abs(np.clip(x, low, high) - want))))
+    assert worst < 1e-5, worst
+    with pytest.raises(SystemExit):
+        main(["export-policy", str(tmp_path), "--out", str(tmp_path / "x.json")])

@@ -43,7 +43,7 @@ use super::info::{self, Moment, StepRecord};
 use super::leg;
 use super::robot::{RenderParts, Robot, RobotConfig};
 use super::settings::Settings;
-use super::task::{Push, push_at};
+use super::task::{Push, Tone, push_at, sample_shake, shake_at};
 
 pub use super::info::INFO_KEYS;
 pub use super::randomize::{RANDOMIZABLE, RandomKey, Randomized, randomization, randomize_overrides};
@@ -71,6 +71,7 @@ pub const RATE_LIMIT: f32 = 50.0;
 struct EpisodeParams {
     latency: f64,
     imu_noise: f64,
+    shake_torque: [f64; 2],
 }
 
 /// One Minitaur.
@@ -81,7 +82,9 @@ pub struct Minitaur {
     layer: PmtgLayer<LegTg>,
     robot: Robot,
     pushes: Vec<Push>,
-    /// This episode's latency and IMU noise (randomised or the config's).
+    /// This episode's chassis shake tones (none unless `shake_torque` > 0).
+    shake: Vec<Tone>,
+    /// This episode's latency, IMU noise and shake (randomised or the config's).
     ep: EpisodeParams,
     /// This episode's randomised values, in [`Settings::randomize`] order.
     drawn: Vec<f64>,
@@ -110,7 +113,7 @@ impl Minitaur {
     pub fn new(c: &Config) -> Result<Self, EnvError> {
         let Plan { s, layer, spec, max_steps } = Self::plan(c)?;
         let obs_dim = spec.observation.dim();
-        let ep = EpisodeParams { latency: s.latency, imu_noise: s.imu_noise };
+        let ep = EpisodeParams { latency: s.latency, imu_noise: s.imu_noise, shake_torque: s.shake_torque };
         let v_max_bound = s.task.v_max;
         Ok(Self {
             spec,
@@ -118,6 +121,7 @@ impl Minitaur {
             s,
             layer,
             pushes: Vec::new(),
+            shake: Vec::new(),
             ep,
             drawn: Vec::new(),
             imu_history: VecDeque::new(),
@@ -254,7 +258,8 @@ impl Minitaur {
     /// [`Settings::randomize`] order).
     fn episode_settings(&self, drawn: &[f64]) -> (RobotConfig, EpisodeParams) {
         let mut robot = self.s.robot;
-        let mut ep = EpisodeParams { latency: self.s.latency, imu_noise: self.s.imu_noise };
+        let mut ep =
+            EpisodeParams { latency: self.s.latency, imu_noise: self.s.imu_noise, shake_torque: self.s.shake_torque };
         for (r, &v) in self.s.randomize.iter().zip(drawn) {
             match r.key {
                 RandomKey::Friction => robot.friction = v,
@@ -264,6 +269,8 @@ impl Minitaur {
                 RandomKey::ImuNoise => ep.imu_noise = v,
                 RandomKey::GroundContactFrequency => robot.model.ground_contact_frequency = v,
                 RandomKey::SelfContactFrequency => robot.model.self_contact_frequency = v,
+                RandomKey::ShakeRollTorque => ep.shake_torque[0] = v,
+                RandomKey::ShakePitchTorque => ep.shake_torque[1] = v,
             }
         }
         (robot, ep)
@@ -357,6 +364,7 @@ impl Env for Minitaur {
         }
         self.record_imu();
         self.s.task.sample_pushes(rng, &mut self.pushes);
+        sample_shake(rng, self.ep.shake_torque, &mut self.shake);
         self.observe(rng, obs);
         info.iter_mut().for_each(|v| *v = 0.0);
         self.write_info(info, &StepRecord::default());
@@ -387,6 +395,9 @@ impl Env for Minitaur {
         for k in 0..self.s.substeps {
             let t = self.time + k as f64 * self.s.robot.physics_dt;
             push = push_at(&self.pushes, t);
+            if !self.shake.is_empty() {
+                self.robot.apply_chassis_torque(shake_at(&self.shake, self.ep.shake_torque, t));
+            }
             self.robot.step(&targets, None, push);
             self.record_imu();
         }
@@ -423,6 +434,10 @@ impl Env for Minitaur {
         w.u64(self.pushes.len() as u64);
         for p in &self.pushes {
             w.f64s(&[p.start, p.end, p.force[0], p.force[1], p.force[2]]);
+        }
+        w.u64(self.shake.len() as u64);
+        for tone in &self.shake {
+            w.f64s(&[tone.axis as f64, tone.frequency, tone.phase]);
         }
         w.u64(self.imu_history.len() as u64);
         for r in &self.imu_history {
@@ -466,6 +481,25 @@ impl Env for Minitaur {
             })
             .collect::<Result<Vec<_>, EnvError>>()?;
         let n = r.u64()?;
+        let tones = ep.shake_torque.iter().filter(|&&a| a > 0.0).count() as u64 * super::task::SHAKE_TONES as u64;
+        if n != tones {
+            return Err(bad(format!("{n} shake tones where this episode has {tones}")));
+        }
+        let shake = (0..n)
+            .map(|_| {
+                let v = r.f64s_exact(3, "shake tone")?;
+                let axis = match v[0] {
+                    0.0 if ep.shake_torque[0] > 0.0 => 0,
+                    1.0 if ep.shake_torque[1] > 0.0 => 1,
+                    _ => return Err(bad("a shake tone's axis is not one this episode shakes")),
+                };
+                if !(v[1].is_finite() && v[2].is_finite()) {
+                    return Err(bad("a shake tone is not finite"));
+                }
+                Ok(Tone { axis, frequency: v[1], phase: v[2] })
+            })
+            .collect::<Result<Vec<_>, EnvError>>()?;
+        let n = r.u64()?;
         if n > 10_000 {
             return Err(bad(format!("an IMU history of {n} readings is longer than any latency needs")));
         }
@@ -479,7 +513,8 @@ impl Env for Minitaur {
         if last_obs.len() != self.last_obs.len() || !time.is_finite() || steps > self.max_steps {
             return Err(bad("its observation size, time or step counter does not fit this env"));
         }
-        (self.drawn, self.ep, self.robot, self.layer, self.pushes) = (drawn, ep, robot, layer, pushes);
+        (self.drawn, self.ep, self.robot, self.layer, self.pushes, self.shake) =
+            (drawn, ep, robot, layer, pushes, shake);
         (self.imu_history, self.time, self.steps, self.last_obs) = (history, time, steps, last_obs);
         Ok(())
     }
@@ -637,6 +672,39 @@ mod randomization_tests {
         for bad in ["mass=0.9:1.1", "friction=1.2:0.6", "friction=0.6", "friction=a:b"] {
             assert!(randomize_overrides(bad).unwrap_err().contains("--randomize"), "{bad}");
         }
+    }
+
+    /// Roll and pitch (observation 0, 1) of `steps` zero-action control steps.
+    fn tilt(env: &mut Minitaur, seed: u64, steps: usize) -> Vec<[f32; 2]> {
+        let mut obs = vec![0.0; env.spec().observation.dim()];
+        let mut info = vec![0.0; env.spec().info_keys.len()];
+        let mut rng = Rng::new(seed);
+        env.reset(&mut rng, &mut obs, &mut info);
+        let action = vec![0.0; env.spec().action.dim()];
+        (0..steps)
+            .map(|_| {
+                env.step(&action, &mut rng, &mut obs, &mut info);
+                [obs[0], obs[1]]
+            })
+            .collect()
+    }
+
+    fn rms(v: &[[f32; 2]], axis: usize) -> f64 {
+        let mean = v.iter().map(|r| f64::from(r[axis])).sum::<f64>() / v.len() as f64;
+        (v.iter().map(|r| (f64::from(r[axis]) - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+    }
+
+    #[test]
+    fn the_chassis_shake_moves_the_body_on_its_axis_and_a_seed_fixes_it() {
+        let off = |env: &mut Minitaur| tilt(env, 3, 300);
+        let still = off(&mut make(&[]).unwrap());
+        let mut shaken = make(&[("shake_pitch_torque", 8.0)]).unwrap();
+        let a = off(&mut shaken);
+        assert_eq!(a, off(&mut shaken), "the same seed gives the same shake");
+        assert_ne!(a, tilt(&mut shaken, 4, 300), "another seed, other tones");
+        assert!(rms(&a, 1) > 1.2 * rms(&still, 1), "pitch rms {} against {} unshaken", rms(&a, 1), rms(&still, 1));
+        // Shake 0 draws no tones: the episode is the unshaken one, bit for bit.
+        assert_eq!(off(&mut make(&[("shake_pitch_torque", 0.0)]).unwrap()), still);
     }
 
     #[test]

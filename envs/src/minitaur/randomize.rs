@@ -13,7 +13,7 @@ pub(crate) const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisat
 
 /// The keys that may be randomised per episode, in the order their values
 /// are drawn from the episode's random stream.
-pub const RANDOMIZABLE: [&str; 7] = [
+pub const RANDOMIZABLE: [&str; 9] = [
     "friction",
     "mass_scale",
     "motor_strength",
@@ -21,6 +21,8 @@ pub const RANDOMIZABLE: [&str; 7] = [
     "imu_noise",
     "ground_contact_frequency",
     "self_contact_frequency",
+    "shake_roll_torque",
+    "shake_pitch_torque",
 ];
 
 /// A key that may be randomised per episode, in [`RANDOMIZABLE`] order.
@@ -40,11 +42,15 @@ pub enum RandomKey {
     GroundContactFrequency,
     /// `self_contact_frequency`.
     SelfContactFrequency,
+    /// `shake_roll_torque`.
+    ShakeRollTorque,
+    /// `shake_pitch_torque`.
+    ShakePitchTorque,
 }
 
 impl RandomKey {
     /// Every randomizable key, in draw order.
-    pub const ALL: [RandomKey; 7] = [
+    pub const ALL: [RandomKey; 9] = [
         RandomKey::Friction,
         RandomKey::MassScale,
         RandomKey::MotorStrength,
@@ -52,6 +58,8 @@ impl RandomKey {
         RandomKey::ImuNoise,
         RandomKey::GroundContactFrequency,
         RandomKey::SelfContactFrequency,
+        RandomKey::ShakeRollTorque,
+        RandomKey::ShakePitchTorque,
     ];
 
     /// The config key's name.

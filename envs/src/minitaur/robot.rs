@@ -689,6 +689,15 @@ impl Robot {
         std::array::from_fn(|i| self.motor_angle(i))
     }
 
+    /// Applies `torque` (N m, in the chassis frame) to the chassis over the
+    /// next physics step.
+    pub fn apply_chassis_torque(&mut self, torque: [f64; 3]) {
+        let dt = self.config.physics_dt;
+        let chassis = &mut self.world.bodies[self.chassis];
+        let world = chassis.rotation() * v(torque[0] * dt, torque[1] * dt, torque[2] * dt);
+        chassis.apply_torque_impulse(world, true);
+    }
+
     /// Advances one physics step: the motors track `targets` (motor angles)
     /// through the DC-motor PD law, the PD loop seeing `observed_velocities`
     /// (the true ones when `None`), and `push` (N, world frame) acts on the

@@ -165,6 +165,22 @@ impl MinitaurKind {
                     )
                     .per_episode(),
                     K::number("latency", "age of the IMU reading the policy sees (s)", 0.0, 0.0, 0.1).per_episode(),
+                    K::number(
+                        "shake_roll_torque",
+                        "RMS (N m) of a random torque on the chassis about its roll (x) axis, a sum of three tones of seeded random frequency (1.5-8 Hz) and phase: a training disturbance for body motion this model under-predicts (docs/fidelity.md); 0: none",
+                        0.0,
+                        0.0,
+                        20.0,
+                    )
+                    .per_episode(),
+                    K::number(
+                        "shake_pitch_torque",
+                        "RMS (N m) of the same random torque about the chassis' pitch (y) axis, its own tones; 0: none",
+                        0.0,
+                        0.0,
+                        20.0,
+                    )
+                    .per_episode(),
                     K::number("fall_height", "fallen when the chassis is below this height (m)", 0.10, 0.0, 0.3),
                     K::number("residual_limit", "bound of the PMTG residuals (rad)", 0.3, 0.0, 1.5),
                     K::number(
@@ -226,6 +242,8 @@ impl MinitaurKind {
                     K::number("randomize_imu_noise", RANDOMIZE_DOC, 0.0, 0.0, 1.0),
                     K::number("randomize_ground_contact_frequency", RANDOMIZE_DOC, 0.0, 0.0, 999.0),
                     K::number("randomize_self_contact_frequency", RANDOMIZE_DOC, 0.0, 0.0, 9999.0),
+                    K::number("randomize_shake_roll_torque", RANDOMIZE_DOC, 0.0, 0.0, 20.0),
+                    K::number("randomize_shake_pitch_torque", RANDOMIZE_DOC, 0.0, 0.0, 20.0),
                     K::integer(
                         "debug_blowup_at_step",
                         "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",

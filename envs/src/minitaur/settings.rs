@@ -32,6 +32,8 @@ pub(crate) struct Settings {
     pub imu_noise: f64,
     /// Observation latency (s) unless randomised.
     pub latency: f64,
+    /// Chassis shake RMS (N m) about roll and pitch unless randomised.
+    pub shake_torque: [f64; 2],
     /// Fallen below this chassis height (m).
     pub fall_height: f64,
     /// Settling time at the neutral pose before each episode (s).
@@ -68,6 +70,7 @@ impl Settings {
             control_dt,
             imu_noise: c.number("imu_noise"),
             latency: c.number("latency"),
+            shake_torque: [c.number("shake_roll_torque"), c.number("shake_pitch_torque")],
             fall_height: c.number("fall_height"),
             settle: c.number("settle_seconds"),
             poses: c.flag("info_body_poses"),

@@ -124,6 +124,48 @@ impl Task {
     }
 }
 
+/// Frequency band (Hz) of the chassis shake's tones.
+pub const SHAKE_BAND: (f64, f64) = (1.5, 8.0);
+/// Tones per axis of the chassis shake.
+pub const SHAKE_TONES: usize = 3;
+
+/// One tone of the chassis shake: a unit sinusoid about one chassis axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tone {
+    /// 0: roll (chassis x), 1: pitch (chassis y).
+    pub axis: usize,
+    /// Frequency (Hz).
+    pub frequency: f64,
+    /// Phase (rad).
+    pub phase: f64,
+}
+
+/// This episode's shake tones into `out` (cleared first): [`SHAKE_TONES`]
+/// per shaken axis (`rms` > 0; roll, then pitch), two draws each
+/// (frequency in [`SHAKE_BAND`], phase), so an unshaken episode draws nothing.
+pub fn sample_shake(rng: &mut Rng, rms: [f64; 2], out: &mut Vec<Tone>) {
+    out.clear();
+    for axis in (0..2).filter(|&a| rms[a] > 0.0) {
+        for _ in 0..SHAKE_TONES {
+            let frequency = rng.range(SHAKE_BAND.0, SHAKE_BAND.1);
+            let phase = rng.range(0.0, TAU);
+            out.push(Tone { axis, frequency, phase });
+        }
+    }
+}
+
+/// The shake torque (N m, chassis frame) at time `t`: each axis' tones
+/// summed and scaled so that the axis' RMS is its `rms`.
+pub fn shake_at(tones: &[Tone], rms: [f64; 2], t: f64) -> [f64; 3] {
+    let mut tau = [0.0; 3];
+    // A sum of n unit sinusoids of distinct frequencies has RMS sqrt(n / 2).
+    let unit = (2.0 / SHAKE_TONES as f64).sqrt();
+    for tone in tones {
+        tau[tone.axis] += rms[tone.axis] * unit * (TAU * tone.frequency * t + tone.phase).sin();
+    }
+    tau
+}
+
 /// The sum of the pushes acting at time `t`.
 pub fn push_at(pushes: &[Push], t: f64) -> [f64; 3] {
     let mut f = [0.0; 3];
@@ -133,4 +175,31 @@ pub fn push_at(pushes: &[Push], t: f64) -> [f64; 3] {
         }
     }
     f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shake_has_its_rms_on_its_axes_and_draws_nothing_when_off() {
+        let mut tones = Vec::new();
+        let mut rng = Rng::new(9);
+        sample_shake(&mut rng, [0.0, 0.0], &mut tones);
+        assert!(tones.is_empty());
+        assert_eq!(rng.next_u64(), Rng::new(9).next_u64(), "no shake, no draws");
+        sample_shake(&mut rng, [0.0, 2.0], &mut tones);
+        assert_eq!(tones.len(), SHAKE_TONES);
+        assert!(tones.iter().all(|t| t.axis == 1 && (SHAKE_BAND.0..=SHAKE_BAND.1).contains(&t.frequency)));
+        let n = 200_000;
+        let (mut sq, mut other) = (0.0, 0.0f64);
+        for k in 0..n {
+            let tau = shake_at(&tones, [0.0, 2.0], k as f64 * 0.002);
+            sq += tau[1] * tau[1];
+            other = other.max(tau[0].abs()).max(tau[2].abs());
+        }
+        let rms = (sq / f64::from(n)).sqrt();
+        assert!((rms - 2.0).abs() < 0.1, "rms {rms}");
+        assert_eq!(other, 0.0);
+    }
 }

@@ -201,6 +201,55 @@ def deterministic_policy(model: Any, vecnorm: Any = None) -> Any:
     return lambda o: model.predict(o, deterministic=True)[0]
 
 
+def export_policy(run: pathlib.Path, final: bool = False) -> dict[str, Any]:
+    """A run folder's PPO model (`model.zip`, the best evaluation, or with
+    `final` `final-model.zip`) as a pmtg-ars policy file (format 2, an MLP;
+    `docs/training-ars.md`): its deterministic action, with the observation
+    normalised by the run's frozen VecNormalize statistics. Any language, the
+    server's RunEpisodes and the reference mirror then run it without torch.
+
+    The one approximation: VecNormalize clips normalised observations to
+    +-clip_obs (10 std) and the policy file does not; the file records
+    `obs_clip_dropped` with that bound."""
+    from stable_baselines3 import PPO
+
+    prefix = "final-" if final else ""
+    summary = json.loads((run / "summary.json").read_text())
+    model = PPO.load(run / f"{prefix}model.zip", device="cpu")
+    pol = model.policy
+    if pol.squash_output:
+        raise ValueError(f"{run}: a squashed (tanh) action output has no policy-file form")
+    net = [m for m in pol.mlp_extractor.policy_net if hasattr(m, "weight")] + [pol.action_net]
+    acts = {type(m).__name__ for m in pol.mlp_extractor.policy_net if not hasattr(m, "weight")}
+    if len(acts) > 1 or not acts <= {"ReLU", "Tanh"}:
+        raise ValueError(f"{run}: activations {sorted(acts)}: a policy file has one, ReLU or Tanh")
+    act = "relu" if acts == {"ReLU"} else "tanh"
+    dim = int(np.prod(model.observation_space.shape))
+    mean, std, clip = np.zeros(dim), np.ones(dim), None
+    stats = run / f"{prefix}vecnormalize.pkl"
+    if stats.is_file():
+        import pickle
+
+        with open(stats, "rb") as f:
+            vn = pickle.load(f)  # what VecNormalize.load reads, without an env
+        if vn.norm_obs:
+            mean = np.asarray(vn.obs_rms.mean, np.float64)
+            std = np.sqrt(np.asarray(vn.obs_rms.var, np.float64) + vn.epsilon)
+            clip = float(vn.clip_obs)
+    widths = [int(m.weight.shape[0]) for m in net[:-1]]
+    out = {
+        "format": 2, "env": summary["env"], "config": summary["config"],
+        "architecture": f"mlp:{','.join(map(str, widths))}:{act}",
+        "layers": [{"weights": m.weight.detach().double().numpy().tolist(),
+                    "bias": m.bias.detach().double().numpy().tolist()} for m in net],
+        "obs_mean": mean.tolist(), "obs_std": std.tolist(), "output": "clip",
+        "exported_from": f"{run.name}/{prefix}model.zip (PPO, seed {summary.get('seed')})",
+    }
+    if clip is not None:
+        out["obs_clip_dropped"] = clip
+    return out
+
+
 def run_episodes(act: Any, env_id: str, target: str, config: dict[str, Any], seeds: Sequence[int]) -> dict[str, Any]:
     """One whole episode per seed with `act(obs) -> action` (None: action 0):
     returns, steps and, for the Minitaur, each episode's mean absolute speed
@@ -698,7 +747,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if env_id == "minitaur":
             e.add_argument("--randomize", metavar="SPEC",
                            help="domain randomisation KEY=LOW:HIGH,... (friction, mass_scale, motor_strength, latency, "
-                                "imu_noise, ground_contact_frequency, self_contact_frequency), drawn per episode from its seed")
+                                "imu_noise, ground_contact_frequency, self_contact_frequency, shake_roll_torque, shake_pitch_torque), drawn per episode from its seed")
         e.add_argument("--target", help="a running pmtg-server HOST:PORT (default: start one)")
         e.add_argument("--out", default=f"runs/ppo-{env_id}", help="folder for one sub-folder per run")
         e.add_argument("--tensorboard", help="write TensorBoard logs under this folder")
@@ -714,6 +763,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     pla.add_argument("--metric", choices=("speed_error", "return"), default="speed_error")
     pla.add_argument("--out", default="learners.png")
     pla.add_argument("--title")
+    ex = sub.add_parser("export-policy", help="a run's PPO model (and VecNormalize statistics) as a pmtg-ars "
+                        "policy file: pmtg-ars eval, the server's RunEpisodes and the reference mirror run it")
+    ex.add_argument("run", help="a run folder (model.zip, vecnormalize.pkl, summary.json)")
+    ex.add_argument("--final", action="store_true", help="final-model.zip instead of model.zip (the best evaluation)")
+    ex.add_argument("--out", required=True, help="the policy file to write")
     b = sub.add_parser("bench", help="batched session vs DummyVecEnv of single clients under PPO")
     b.add_argument("--env", default="figure-eight", choices=sorted(CONTROLLERS))
     b.add_argument("--steps", type=int, default=16384)
@@ -731,6 +785,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.command == "bench":
         return bench(args)
+    if args.command == "export-policy":
+        run = pathlib.Path(args.run)
+        if not (run / "summary.json").is_file():
+            p.error(f"export-policy: {run} has no summary.json (not a run folder)")
+        pathlib.Path(args.out).write_text(json.dumps(export_policy(run, args.final)))
+        say(f"wrote {args.out}")
+        return 0
     return _experiment(args)
 
 
