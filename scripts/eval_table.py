@@ -111,8 +111,9 @@ def run_ppo(target: str, suite: str, model_zip: pathlib.Path) -> str:
     from stable_baselines3 import PPO
 
     model = PPO.load(model_zip, device="cpu")
-    stats = model_zip.with_name(model_zip.name.replace("model.zip", "vecnormalize.pkl"))
-    if stats.is_file():
+    # A run folder's model.zip / final-model.zip has its statistics beside it.
+    stats = model_zip.with_name(model_zip.name.removesuffix("model.zip") + "vecnormalize.pkl")
+    if model_zip.name.endswith("model.zip") and stats.is_file():
         model = NormalizedModel(model, stats)
     return pmtg_client.evaluate_model(model, suite, target=target, client=f"eval_table.py, PPO {model_zip.name}").text
 
@@ -182,7 +183,12 @@ def main() -> int:
             return job, text
 
         with cf.ThreadPoolExecutor(a.jobs) as ex:
-            for n, fut in enumerate(cf.as_completed([ex.submit(one, j) for j in jobs]), 1):
+            futures = [ex.submit(one, j) for j in jobs]
+            for n, fut in enumerate(cf.as_completed(futures), 1):
+                if fut.exception() is not None:
+                    # Fail now, not after every other job has run.
+                    for f in futures:
+                        f.cancel()
                 job, text = fut.result()
                 results[(job[0], job[1])] = text
                 say(f"[{n}/{len(jobs)}, {time.time() - t0:.0f} s] {job[1]} {job[0]}: {cell(json.loads(text))}")

@@ -19,13 +19,27 @@ import json
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from . import mirror, ours
 
 
 REPO = Path(__file__).resolve().parents[2]
+BEGIN, END = "<!-- transfer-table:begin -->", "<!-- transfer-table:end -->"
 POLICIES = [
+    # Session 12: session 11's PPO models (the best evaluations, exported with their
+    # VecNormalize statistics by `python -m pmtg_train export-policy`), and the slow walk
+    # trained under a random chassis shake (alone, and with session 6's randomisation).
+    *[(f"slow walk, PMTG + PPO, seed {k}", f"docs/fidelity/session12/ppo-pmtg-seed{k}.json", 0.08) for k in range(3)],
+    *[(f"slow walk, vanilla PPO, seed {k}", f"docs/fidelity/session12/ppo-reactive-seed{k}.json", 0.08)
+      for k in range(3)],
+    ("slow walk, PMTG, shake, seed 1", "docs/fidelity/session12/walk-shake-seed1.best-policy.json", 0.08),
+    ("slow walk, PMTG, shake, seed 1, final", "docs/fidelity/session12/walk-shake-seed1.final-policy.json", 0.08),
+    ("slow walk, PMTG, shake + randomised, seed 1",
+     "docs/fidelity/session12/walk-shake-rand-seed1.best-policy.json", 0.08),
+    ("slow walk, PMTG, shake + randomised, seed 1, final",
+     "docs/fidelity/session12/walk-shake-rand-seed1.final-policy.json", 0.08),
     # Session 6: the two-layer MLP (mlp:64,64), the randomised and the amplitude-capped slow walks
     # on the 25 s walk TG, and the fast walk and bound from session 6's 25 s TGs.
     ("slow walk, PMTG, MLP 64x64, seed 1", "docs/results/minitaur-walk-pmtg-tg25-mlp-seed1.best-policy.json", 0.08),
@@ -65,6 +79,31 @@ POLICIES = [
     # Not re-run in session 4: session 3's bound.
     ("bound, PMTG (session 3)", "docs/results/session3/minitaur-bound-pmtg.policy.json", 0.08),
 ]
+
+
+def committed_policies() -> list[tuple[str, str, float]]:
+    """Every Minitaur policy file under docs/results and docs/fidelity (the
+    linear and MLP ARS policies and the exported PPO models), as (name, path,
+    bar); the names are the repo-relative paths."""
+    out = []
+    for root in ("docs/results", "docs/fidelity"):
+        for p in sorted((REPO / root).rglob("*.json")):
+            rel = p.relative_to(REPO)
+            if "eval" in rel.parts[2:3]:
+                continue
+            try:
+                d = json.loads(p.read_text())
+            except (json.JSONDecodeError, UnicodeDecodeError):
+                continue
+            if isinstance(d, dict) and d.get("env") == "minitaur" and ("weights" in d or "layers" in d):
+                fast = float(d.get("config", {}).get("v_max", 0.4)) > 0.6
+                out.append((str(rel), str(rel), 0.16 if fast else 0.08))
+    return out
+
+
+def _run(job):
+    side, path, seed, config = job
+    return here(Path(path), seed, config) if side == "here" else there(Path(path), seed)
 
 
 def ars_binary() -> str:
@@ -113,20 +152,29 @@ def cell(rs, bar) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="1000003,1,2")
-    ap.add_argument("--policies", default=None, help="name=path,... instead of the committed ones")
+    ap.add_argument("--policies", default=None, help="name=path,... instead of the listed ones")
+    ap.add_argument("--all", action="store_true",
+                    help="every Minitaur policy file under docs/results and docs/fidelity instead of the listed ones")
+    ap.add_argument("--jobs", type=int, default=1, help="episodes run at once (processes; default 1)")
     ap.add_argument("--config", action="append", default=[], help="KEY=VALUE for the 'here' side (e.g. a model option)")
     ap.add_argument("--as-trained", action="store_true",
                     help="keep a randomised policy's training ranges (default: its nominal values)")
     ap.add_argument("--out", type=Path)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--readme", action="store_true",
+                    help=f"also write the table into README.md between its {BEGIN} ... {END} markers")
     a = ap.parse_args(argv)
+    t0 = time.time()
     seeds = [int(s) for s in a.seeds.split(",")]
     policies = POLICIES
     if a.policies:
         policies = [(kv.split("=", 1)[0], kv.split("=", 1)[1], 0.16 if "fast" in kv else 0.08) for kv in a.policies.split(",")]
+    elif a.all:
+        policies = committed_policies()
     lines = ["| policy | here: speed error, falls | reference: speed error, falls |", "|---|---|---|"]
     out = []
     tmp = tempfile.TemporaryDirectory()
+    todo = []
     for name, path, bar in policies:
         p = (REPO / path) if not Path(path).is_absolute() else Path(path)
         if not p.exists():
@@ -134,10 +182,21 @@ def main(argv=None) -> int:
             continue
         if not a.as_trained:
             p = nominal(p, Path(tmp.name))
-        h = [here(p, s, a.config) for s in seeds]
-        t = [there(p, s) for s in seeds]
+        todo.append((name, path, bar, p))
+    jobs = [(side, str(p), s, tuple(a.config)) for (_, _, _, p) in todo for side in ("here", "there") for s in seeds]
+    if a.jobs > 1:
+        import concurrent.futures as cf
+
+        with cf.ProcessPoolExecutor(a.jobs) as ex:
+            results = list(ex.map(_run, jobs))
+    else:
+        results = [_run(j) for j in jobs]
+    n = len(seeds)
+    for i, (name, path, bar, _) in enumerate(todo):
+        h, t = results[2 * n * i:2 * n * i + n], results[2 * n * i + n:2 * n * (i + 1)]
         out.append({"policy": name, "path": str(path), "bar": bar, "seeds": seeds, "here": h, "there": t})
-        lines.append(f"| {name} (`{path}`) | {cell(h, bar)} | {cell(t, bar)} |")
+        label = f"`{path}`" if name == path else f"{name} (`{path}`)"
+        lines.append(f"| {label} | {cell(h, bar)} | {cell(t, bar)} |")
         print(lines[-1], file=sys.stderr, flush=True)
     table = "\n".join(lines)
     print(table)
@@ -146,6 +205,19 @@ def main(argv=None) -> int:
         a.out.write_text(f"Episode seeds {a.seeds}, pushes on; bar: no fall and mean |v - v_T| <= 0.08 m/s (0.16 fast).\n\n" + table + "\n")
     if a.json:
         a.json.write_text(json.dumps(out, indent=1))
+    if a.readme:
+        readme = REPO / "README.md"
+        text = readme.read_text()
+        if BEGIN not in text or END not in text:
+            print(f"README.md has no {BEGIN} ... {END} markers", file=sys.stderr)
+            return 1
+        head, rest = text.split(BEGIN, 1)
+        _, tail = rest.split(END, 1)
+        note = (f"Made by `python -m pmtg_reference.transfer --readme` in {time.time() - t0:.0f} s: episode seeds "
+                f"{a.seeds}, pushes on, each policy's randomisation dropped; bar: no fall and mean |v - v_T| <= "
+                "0.08 m/s (0.16 for the fast walk). Each cell: the range of the episodes' speed errors, falls, "
+                "episodes meeting the bar.")
+        readme.write_text(f"{head}{BEGIN}\n{note}\n\n{table}\n{END}{tail}")
     return 0
 
 

@@ -101,3 +101,21 @@ def test_the_mirror_runs_mlp_policy_files_as_pmtg_ars_does():
         assert act(np.array(obs), low, high).tolist() == want
     linear = {"weights": [[1.0, 0.0], [0.0, 10.0]], "obs_mean": [1.0, 0.0], "obs_std": [2.0, 1.0], "output": "clip"}
     assert mirror.make_policy(linear)(np.array([3.0, 0.2]), low, high).tolist() == [1.0, 2.0]
+
+
+def test_the_mirror_refuses_the_chassis_shake_and_transfer_drops_it(tmp_path):
+    """The shake is a training disturbance the mirror does not apply: asked
+    for, it is refused by name; a policy trained with it randomised runs on
+    the nominal config (shake 0) in both simulators."""
+    import json
+
+    from pmtg_reference import transfer
+
+    with pytest.raises(ValueError, match="shake_pitch_torque"):
+        mirror.MirrorEnv({"shake_pitch_torque": 2.5})
+    mirror.MirrorEnv({"shake_pitch_torque": 0.0})
+    src = suite.REPO / "docs/fidelity/session12/walk-shake-seed1.best-policy.json"
+    p = json.loads(src.read_text())
+    assert p["config"]["randomize_shake_pitch_torque"] > 0
+    out = json.loads(transfer.nominal(src, tmp_path).read_text())["config"]
+    assert not any(k.startswith(("shake_", "randomize_shake_")) for k in out)
