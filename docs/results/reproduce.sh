@@ -53,9 +53,11 @@ if [ "$what" = ppo ] || [ "$what" = all ]; then
   # Session 11: the pmtg controller with the tuned defaults (PPO_DEFAULTS["minitaur"]:
   # VecNormalize, linear lr decay, gSDE), the optimised walk TG and the sharper
   # speed reward; an evaluation every 50,000 steps, the best kept in best/.
-  # Vanilla PPO (reactive) with the same settings and budget.
+  # Vanilla PPO (reactive) with the same settings and budget. Session 13 re-ran
+  # them (the same training, bit for bit) for the learning-curve episode's
+  # return in the default reward (REWARD_ONLY_KEYS), one controller per process.
   $PY -m pmtg_train minitaur --controllers pmtg,reactive --steps 1500000 --seeds 0,1,2 --eval-every 50000 \
-    --config-file docs/results/tg-walk/tg.toml --config sigma_ratio=0.25 --out runs/ppo-minitaur-s11 --quiet
+    --config-file docs/results/tg-walk/tg.toml --config sigma_ratio=0.25 --out runs/ppo-minitaur-s13 --quiet
 fi
 
 if [ "$what" = figures ] || [ "$what" = all ]; then
@@ -77,17 +79,22 @@ if [ "$what" = figures ] || [ "$what" = all ]; then
     --title "Figure-eight: PPO learning curves (median, min-max, 3 seeds)"
   # The Minitaur (session 11): each run's best evaluation as model.zip with its
   # VecNormalize statistics, the final one beside it, and the curves.
-  for d in runs/ppo-minitaur-s11/*/; do
+  for d in runs/ppo-minitaur-s13/*/; do
     dest=$R/ppo-minitaur/$(basename "$d")
     mkdir -p "$dest"
     cp "$d"/curve.csv "$d"/eval.csv "$d"/summary.json "$dest"/
     cp "$d"/best/model.zip "$d"/best/vecnormalize.pkl "$dest"/
     cp "$d"/model.zip "$dest"/final-model.zip; cp "$d"/vecnormalize.pkl "$dest"/final-vecnormalize.pkl
   done
-  cp runs/ppo-minitaur-s11/summary.md $R/ppo-minitaur/summary.md
-  $PY -m pmtg_train plot-learners --out $R/ppo-minitaur-learners.png \
-    --series "PMTG + PPO=ppo:runs/ppo-minitaur-s11/pmtg-seed0,runs/ppo-minitaur-s11/pmtg-seed1,runs/ppo-minitaur-s11/pmtg-seed2" \
-    --series "Vanilla PPO=ppo:$(ls -d runs/ppo-minitaur-s11/reactive-seed* | paste -sd,)" \
-    --series "PMTG + ARS=ars:$R/minitaur-walk-pmtg-tg25-seed1.csv,$R/minitaur-walk-pmtg-tg25-seed2.csv,$R/minitaur-walk-pmtg-tg25-seed3.csv" \
-    --series "Vanilla ARS=ars:$R/minitaur-walk-vanilla-seed1.csv,$R/minitaur-walk-vanilla-seed2.csv,$R/minitaur-walk-vanilla-seed3.csv"
+  cp runs/ppo-minitaur-s13/summary.md $R/ppo-minitaur/summary.md
+  # The four learners on one chart: speed error, and the return in the default
+  # reward (the paper's figure), against env steps and rollouts' worth of them.
+  for m in speed_error return; do
+    out=$R/ppo-minitaur-learners.png; [ $m = return ] && out=$R/ppo-minitaur-learners-return.png
+    $PY -m pmtg_train plot-learners --metric $m --out $out \
+      --series "PMTG + PPO=ppo:$(ls -d $R/ppo-minitaur/pmtg-seed* | paste -sd,)" \
+      --series "Vanilla PPO=ppo:$(ls -d $R/ppo-minitaur/reactive-seed* | paste -sd,)" \
+      --series "PMTG + ARS=ars:$R/minitaur-walk-pmtg-tg25-seed1.csv,$R/minitaur-walk-pmtg-tg25-seed2.csv,$R/minitaur-walk-pmtg-tg25-seed3.csv" \
+      --series "Vanilla ARS=ars:$R/minitaur-walk-vanilla-seed1.csv,$R/minitaur-walk-vanilla-seed2.csv,$R/minitaur-walk-vanilla-seed3.csv"
+  done
 fi

@@ -101,6 +101,9 @@ def test_plot_learners_reads_ppo_and_ars_curves(tmp_path):
     out = tmp_path / "chart.png"
     plot_learners([f"PPO=ppo:{tmp_path / 'ppo'}", f"ARS=ars:{ars}"], str(out))
     assert out.stat().st_size > 10_000
+    ret = tmp_path / "return.png"
+    plot_learners([f"PPO=ppo:{tmp_path / 'ppo'}", f"ARS=ars:{ars}"], str(ret), metric="return", episode_steps=0)
+    assert ret.stat().st_size > 10_000
     for bad, msg in ((f"PPO={tmp_path}", "LABEL=ppo"), (f"X=sac:{ars}", "kind 'sac'"),
                      (f"X=ppo:{tmp_path / 'none'}", "no eval.csv")):
         with pytest.raises(SystemExit, match=msg):
@@ -154,3 +157,18 @@ def test_an_exported_policy_file_acts_as_the_model(target, tmp_path):
     assert worst < 1e-5, worst
     with pytest.raises(SystemExit):
         main(["export-policy", str(tmp_path), "--out", str(tmp_path / "x.json")])
+
+
+def test_the_reward_only_keys_change_the_return_and_not_the_trajectory(target):
+    """The PPO learning curve's episode drops REWARD_ONLY_KEYS so that its
+    return is in the default reward, as pmtg-ars's is; that is only sound while
+    those keys leave the dynamics alone: the same policy then walks the same
+    episode (same speed error, steps, falls) and earns a different return."""
+    from pmtg_train.ppo import REWARD_ONLY_KEYS, run_episodes
+
+    assert REWARD_ONLY_KEYS == ("sigma_ratio",)
+    base = {"controller": "pmtg", "episode_seconds": 2.0}
+    runs = [run_episodes(None, "minitaur", target, {**base, **extra}, [1000003]) for extra in ({}, {"sigma_ratio": 0.25})]
+    assert runs[0]["speed_errors"] == runs[1]["speed_errors"]
+    assert runs[0]["steps"] == runs[1]["steps"] and runs[0]["falls"] == runs[1]["falls"]
+    assert runs[0]["mean_return"] != runs[1]["mean_return"]

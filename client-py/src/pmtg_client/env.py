@@ -42,6 +42,9 @@ class ActionMap:
     def __init__(self, low: np.ndarray, high: np.ndarray, normalize: bool):
         self.physical = box(low, high)
         self.low, self.high = low.astype(np.float64), high.astype(np.float64)
+        # 0.5 * (high - low) once: multiplying by 0.5 is exact, so the map
+        # below gives the same bits as low + (a + 1) * 0.5 * (high - low).
+        self._half = 0.5 * (self.high - self.low)
         self.identity = not normalize or bool(np.all(low == -1.0) and np.all(high == 1.0))
         ones = np.ones_like(low, dtype=np.float32)
         self.space = self.physical if self.identity else box(-ones, ones)
@@ -52,15 +55,22 @@ class ActionMap:
         which names them)."""
         if self.identity:
             return a
-        bad = np.argwhere(np.abs(a) > 1.0)
-        if bad.size:
-            idx = tuple(int(i) for i in bad[0])
+        if np.abs(a).max(initial=0.0) > 1.0:  # NaN passes, as documented
+            idx = tuple(int(i) for i in np.argwhere(np.abs(a) > 1.0)[0])
             raise errors.InvalidArgumentError(
                 f"{name}: element {idx} = {float(a[idx])} is outside the normalised action space [-1, 1] "
                 "(mapped onto the physical bounds in physical_action_space; make(..., normalize_actions=False) "
                 "takes physical units)")
-        p = self.low + (a.astype(np.float64) + 1.0) * 0.5 * (self.high - self.low)
-        return np.ascontiguousarray(np.clip(p, self.low, self.high), dtype="<f4")
+        # In place, in this order: the same bits as
+        # clip(low + (a + 1) * 0.5 * (high - low), low, high), in fewer
+        # temporaries (a one-env step is latency-bound; issue 12).
+        p = a.astype(np.float64)
+        p += 1.0
+        p *= self._half
+        p += self.low
+        np.minimum(p, self.high, out=p)
+        np.maximum(p, self.low, out=p)
+        return p.astype("<f4")
 
 
 def info_dict(keys: tuple[str, ...], row: np.ndarray) -> dict[str, float]:

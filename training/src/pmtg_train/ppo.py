@@ -66,6 +66,12 @@ OWN_DEFAULTS: dict[str, Any] = {"activation": "relu", "normalize_obs": False, "n
 BAR_FRACTION = 0.2
 #: pmtg-ars's evaluation seed: PPO's learning curve is drawn on the same episode.
 ARS_EVAL_SEED = 1_000_003
+#: Env keys that shape only the reward, never the dynamics or the observation.
+#: The learning-curve episode runs without them, so its return is in the
+#: env's default reward, the one pmtg-ars's curves report (a run trained on a
+#: sharper reward still draws a comparable return curve; the trajectory, and so
+#: its speed error, is the same either way).
+REWARD_ONLY_KEYS = ("sigma_ratio",)
 #: The first of the seeds the best evaluation's policy is confirmed on (seen by
 #: no evaluation and no training episode).
 CONFIRM_SEED = 20_000
@@ -294,8 +300,12 @@ def eval_logger(path: pathlib.Path, every: int, env_id: str, target: str, config
     deterministic policy runs one episode per seed of `seeds` (and of
     `curve_seed`, ARS's evaluation seed, for the learning curve), written to
     `path` (eval.csv); the evaluation with the lowest mean speed error and no
-    fall (the highest return on the figure-eight) is saved in `out/best/`."""
+    fall (the highest return on the figure-eight) is saved in `out/best/`.
+    The curve episode runs without REWARD_ONLY_KEYS: its return is in the
+    env's default reward, as pmtg-ars's curves are."""
     from stable_baselines3.common.callbacks import BaseCallback
+
+    curve_config = {k: v for k, v in config.items() if k not in REWARD_ONLY_KEYS}
 
     class _Eval(BaseCallback):
         def __init__(self) -> None:
@@ -327,7 +337,7 @@ def eval_logger(path: pathlib.Path, every: int, env_id: str, target: str, config
         def evaluate(self) -> None:
             act = deterministic_policy(self.model, vecnorm)
             ev = run_episodes(act, env_id, target, config, seeds)
-            cv = run_episodes(act, env_id, target, config, [curve_seed]) if curve_seed is not None else None
+            cv = run_episodes(act, env_id, target, curve_config, [curve_seed]) if curve_seed is not None else None
             row = {"env_steps": int(self.num_timesteps), "wall_seconds": time.perf_counter() - start,
                    "eval_return": ev["mean_return"], "eval_speed_error": ev.get("mean_abs_speed_error"),
                    "eval_max_speed_error": max(ev["speed_errors"]) if "speed_errors" in ev else None,
@@ -660,11 +670,14 @@ def _learner_curves(kind: str, paths: Sequence[str], metric: str) -> list[tuple[
 
 
 def plot_learners(series: Sequence[str], out: str, metric: str = "speed_error", title: str | None = None,
-                  bar: float | None = 0.08) -> None:
+                  bar: float | None = 0.08, episode_steps: int = 2500) -> None:
     """Median and min-max band over runs per learner, against env steps:
     `LABEL=ppo:DIR,DIR` (python -m pmtg_train runs with --eval-every) or
     `LABEL=ars:CURVE.csv,...` (pmtg-ars train). Both are evaluated on the same
-    fixed-seed episode (1000003), deterministically."""
+    fixed-seed episode (1000003), deterministically; the return is in the
+    env's default reward for both (the PPO curve episode drops
+    REWARD_ONLY_KEYS). With `episode_steps` > 0 a second axis on top counts
+    the env steps in full episodes of that length (rollouts' worth)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -680,12 +693,20 @@ def plot_learners(series: Sequence[str], out: str, metric: str = "speed_error", 
         grid = np.linspace(max(x[0] for x, _ in curves), min(x[-1] for x, _ in curves), 200)
         ys = np.array([np.interp(grid, x, y) for x, y in curves])
         line, = ax.plot(grid, np.median(ys, axis=0), label=f"{label} ({len(curves)} runs)")
+        marks = [m for m in (0, 500_000, 1_000_000, 1_500_000) if m <= min(x[-1] for x, _ in curves)]
+        at = [f"{m / 1e6:g}M {np.median([np.interp(m, x, y) for x, y in curves]):.4g}" for m in marks]
+        final = [y[-1] for _, y in curves]
+        say(f"{label}: {metric} (median over {len(curves)} runs) at " + ", ".join(at) +
+            f"; final {np.median(final):.4g} ({min(final):.4g} to {max(final):.4g})")
         if len(curves) > 1:
             ax.fill_between(grid, ys.min(axis=0), ys.max(axis=0), alpha=0.2, color=line.get_color())
     if metric == "speed_error" and bar is not None:
         ax.axhline(bar, color="k", ls="--", lw=0.8, label=f"success bar ({bar} m/s)")
     ax.set_xlabel("environment steps (training)")
-    ax.set_ylabel("mean abs speed error (m/s)" if metric == "speed_error" else "episode return")
+    ax.set_ylabel("mean abs speed error (m/s)" if metric == "speed_error" else "episode return (default reward)")
+    if episode_steps > 0:
+        top = ax.secondary_xaxis("top", functions=(lambda x: x / episode_steps, lambda r: r * episode_steps))
+        top.set_xlabel(f"rollouts' worth of steps ({episode_steps:,}-step episodes)", fontsize=8)
     ax.set_title(title or "Minitaur slow walk, deterministic, episode 1000003 (median, min-max)", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -763,6 +784,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     pla.add_argument("--metric", choices=("speed_error", "return"), default="speed_error")
     pla.add_argument("--out", default="learners.png")
     pla.add_argument("--title")
+    pla.add_argument("--episode-steps", type=int, default=2500,
+                     help="steps of a full episode, for the rollouts axis on top (0: none; default 2500)")
     ex = sub.add_parser("export-policy", help="a run's PPO model (and VecNormalize statistics) as a pmtg-ars "
                         "policy file: pmtg-ars eval, the server's RunEpisodes and the reference mirror run it")
     ex.add_argument("run", help="a run folder (model.zip, vecnormalize.pkl, summary.json)")
@@ -781,7 +804,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         plot(args.roots, args.out, args.title)
         return 0
     if args.command == "plot-learners":
-        plot_learners(args.series, args.out, args.metric, args.title)
+        plot_learners(args.series, args.out, args.metric, args.title, episode_steps=args.episode_steps)
         return 0
     if args.command == "bench":
         return bench(args)
