@@ -49,8 +49,8 @@ struct Args {
     #[arg(long, default_value_t = Limits::default().steppers)]
     steppers: usize,
     /// After a call, a stepper thread polls this many microseconds for the
-    /// next before it sleeps (saves a single-env client a thread wake-up per
-    /// step, at up to that much CPU per call; 0: sleep at once).
+    /// next before it sleeps (up to that much CPU per call; 0, the default:
+    /// sleep at once, which was faster on 2 cores; docs/benchmarks.md).
     #[arg(long, default_value_t = Limits::default().stepper_spin.as_micros() as u64)]
     stepper_spin_us: u64,
     /// Most episodes (seeds) one RunEpisodes call may ask for; more is RESOURCE_EXHAUSTED.

@@ -56,9 +56,12 @@ pub struct Limits {
     /// [`STEPPER_STEP_BUDGET`] when one of them is idle, instead of the
     /// blocking pool, whose threads sleep between calls.
     pub steppers: usize,
-    /// How long a stepper thread spins for its next call before it sleeps.
-    /// A single-env client's next step comes within about 100 us of the
-    /// answer; each spin costs at most this much CPU per call.
+    /// How long a stepper thread spins for its next call before it sleeps
+    /// (each spin costs at most this much CPU per call). Default 0: on this
+    /// project's 2-core machine a spinning stepper takes a core from the
+    /// async worker that must answer and from the client, and a one-env
+    /// Minitaur client ran 3-6% faster without it (`docs/benchmarks.md`,
+    /// session 13); machines with cores to spare may gain from a spin.
     pub stepper_spin: Duration,
 }
 
@@ -73,7 +76,7 @@ impl Default for Limits {
             max_rollouts_per_call: 1024,
             stream_spin: Duration::from_micros(50),
             steppers: std::thread::available_parallelism().map_or(1, |n| n.get()).min(8),
-            stepper_spin: Duration::from_micros(300),
+            stepper_spin: Duration::ZERO,
         }
     }
 }
