@@ -690,10 +690,11 @@ def plot_learners(series: Sequence[str], out: str, metric: str = "speed_error", 
         if not sep or not sep2 or not paths:
             raise SystemExit(f"--series {spec!r}: expected LABEL=ppo:DIR,... or LABEL=ars:FILE,...")
         curves = _learner_curves(kind, paths.split(","), metric)
-        grid = np.linspace(max(x[0] for x, _ in curves), min(x[-1] for x, _ in curves), 200)
+        end = min(x[-1] for x, _ in curves)
+        grid = np.linspace(max(x[0] for x, _ in curves), end, 200)
         ys = np.array([np.interp(grid, x, y) for x, y in curves])
         line, = ax.plot(grid, np.median(ys, axis=0), label=f"{label} ({len(curves)} runs)")
-        marks = [m for m in (0, 500_000, 1_000_000, 1_500_000) if m <= min(x[-1] for x, _ in curves)]
+        marks = [m for m in (0, 500_000, 1_000_000, 1_500_000) if m <= end]
         at = [f"{m / 1e6:g}M {np.median([np.interp(m, x, y) for x, y in curves]):.4g}" for m in marks]
         final = [y[-1] for _, y in curves]
         say(f"{label}: {metric} (median over {len(curves)} runs) at " + ", ".join(at) +
