@@ -30,11 +30,16 @@ def binary() -> str:
     return built_binary("pmtg-fidelity", "PMTG_FIDELITY_BIN")
 
 
+# Model keys put on every run of this project's side (the suite's `--set`),
+# after any config file and before the experiment's own keys.
+MODEL_OVERRIDES: dict[str, str] = {}
+
+
 def run(*args: str, config: dict | None = None, config_file: str | None = None) -> dict:
     cmd = [binary(), *args]
     if config_file:
         cmd += ["--config-file", str(config_file)]
-    for k, v in (config or {}).items():
+    for k, v in {**MODEL_OVERRIDES, **(config or {})}.items():
         cmd += ["--set", f"{k}={str(v).lower() if isinstance(v, bool) else v}"]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True)
     return json.loads(out.stdout)

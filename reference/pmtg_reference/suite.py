@@ -2,9 +2,11 @@
 project's Minitaur (`pmtg-fidelity`) and in the reference (PyBullet's
 MinitaurGymEnv), and holds the two against the tolerance of issue 10.
 
-    python -m pmtg_reference.suite [--json out.json] [--markdown out.md]
+    python -m pmtg_reference.suite [--json out.json] [--markdown out.md] [--set KEY=VALUE ...]
 
-prints every check with both figures; `reference/tests/test_cross_sim.py`
+prints every check with both figures (`--set` runs this project's side with
+a model key changed, e.g. `--set solver_iterations=3`, to see what a model
+change does to the whole suite); `reference/tests/test_cross_sim.py`
 asserts them. Tolerances live here, once.
 """
 
@@ -162,7 +164,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path)
     ap.add_argument("--markdown", type=Path)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a config key for this project's side of every check (repeatable)")
     a = ap.parse_args(argv)
+    for kv in a.set:
+        key, eq, value = kv.partition("=")
+        if not eq or not key:
+            ap.error(f"--set {kv!r}: expected KEY=VALUE")
+        ours.MODEL_OVERRIDES[key] = value
+    if ours.MODEL_OVERRIDES:
+        print(f"this project's side with {ours.MODEL_OVERRIDES}", file=sys.stderr, flush=True)
     t0 = time.time()
     checks = all_checks(progress=lambda s: print(s, file=sys.stderr, flush=True))
     md = markdown(checks)

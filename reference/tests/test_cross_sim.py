@@ -119,3 +119,20 @@ def test_the_mirror_refuses_the_chassis_shake_and_transfer_drops_it(tmp_path):
     assert p["config"]["randomize_shake_pitch_torque"] > 0
     out = json.loads(transfer.nominal(src, tmp_path).read_text())["config"]
     assert not any(k.startswith(("shake_", "randomize_shake_")) for k in out)
+
+
+def test_the_suites_set_changes_this_projects_side_only(monkeypatch):
+    """`suite --set KEY=VALUE` runs this project's side with a model key
+    changed (here the pre-suite capsule feet, which stand 3.3 mm higher) and
+    leaves an experiment's own keys and the reference alone."""
+    from pmtg_reference import ours
+
+    default = suite.stand_checks("all motors pi/2", 0.0)[0]
+    monkeypatch.setitem(ours.MODEL_OVERRIDES, "foot_shape", "capsule")
+    capsule = suite.stand_checks("all motors pi/2", 0.0)[0]
+    assert capsule.reference == default.reference
+    assert capsule.ours > default.ours + 0.002, (capsule.ours, default.ours)
+    # The experiment's own keys win over --set (a trace without pushes stays so).
+    monkeypatch.setitem(ours.MODEL_OVERRIDES, "pushes", "true")
+    t = ours.trace(config={"pushes": False, "episode_seconds": 1.0})
+    assert max(abs(r["push_force"]) for r in t["rows"]) == 0.0
