@@ -18,9 +18,10 @@ from pmtg_reference import mirror, suite
 KNOWN_GAPS = {
     ("TG replay", "walk-s2", "forward distance (m)"): "the reference's rail rub is intermittent and violent (mean 131 N, p95 535 N), ours steady (45 N): "
     "it brakes the reference's walk more (8.3 m here, 6.0 there; a stiffer link contact here gives 4.5-6.8 m, chaotically)",
-    ("TG replay", "fast-s2", "forward distance (m)"): "the rail contact brakes the reference's fast walk from 18.5 m to 11.3 m, ours from 19.5 m to 16.7 m",
-    ("TG replay", "fast-s2", "roll std (rad)"): "the reference's rail contact: 0.043 without it, 0.093 with it; ours 0.047",
-    ("TG replay", "fast-s2", "pitch std (rad)"): "the reference's rail contact: 0.016 without it, 0.034 with it; ours 0.018",
+    ("TG replay", "fast-s2", "forward distance (m)"): "the reference's 2 ms step: its rail rub brakes this gait to 11.3 m at 2 ms; "
+    "refined to 0.5 / 0.25 ms the rub nearly vanishes and it goes 18.6 / 18.7 m, where ours (converged at 2 ms) goes 16.8-17.1 m",
+    ("TG replay", "fast-s2", "roll std (rad)"): "the reference's 2 ms step: 0.093 at 2 ms, 0.043 / 0.042 at 0.5 / 0.25 ms; ours 0.045-0.048",
+    ("TG replay", "fast-s2", "pitch std (rad)"): "the reference's 2 ms step: 0.034 at 2 ms, 0.017 at 0.5 / 0.25 ms; ours 0.017-0.018",
     ("TG replay", "bound-s2", "forward distance (m)"): "the reference's front motors stall in the fast forward swing at t = 0.65 s and it hops backwards; ours sweep through",
     ("TG replay", "bound-s2", "roll std (rad)"): "follows from the diverging bound",
     ("TG replay", "bound-s2", "pitch std (rad)"): "follows from the diverging bound",
