@@ -124,7 +124,7 @@ def test_the_mirror_refuses_the_chassis_shake_and_transfer_drops_it(tmp_path):
 
 def test_the_suites_set_changes_this_projects_side_only(monkeypatch):
     """`suite --set KEY=VALUE` runs this project's side with a model key
-    changed (here the pre-suite capsule feet, which stand 3.3 mm higher) and
+    changed (here the pre-suite capsule feet, which stand 4.5 mm higher) and
     leaves an experiment's own keys and the reference alone."""
     from pmtg_reference import ours
 
