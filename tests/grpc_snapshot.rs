@@ -84,6 +84,7 @@ async fn restored_sessions_continue_bit_for_bit_and_bad_snapshots_are_refused() 
         ("episode_seconds".to_owned(), Value::Number(15.0)),
         ("randomize_motor_strength".to_owned(), Value::Number(0.1)),
         ("latency".to_owned(), Value::Number(0.02)),
+        ("speed_observation_tau".to_owned(), Value::Number(0.2)),
     ]);
     let _ = round_trip(&s, "minitaur", o, 200, 1000).await;
 

@@ -309,3 +309,32 @@ fn the_spec_is_the_built_envs_without_building_a_world() {
         assert_eq!(kind.spec(&config).unwrap(), built, "{pairs:?}");
     }
 }
+
+#[test]
+fn measured_speed_is_the_reward_speed_low_passed_and_leaves_the_rest_of_the_observation_alone() {
+    let tau = 0.25;
+    let base = [no_pushes(), ("episode_seconds", Value::Number(3.0))];
+    let mut with = base.to_vec();
+    with.push(("speed_observation_tau", Value::Number(tau)));
+    let mut plain = Run::new(&base, 4);
+    let mut sped = Run::new(&with, 4);
+    assert_eq!(plain.env.spec().observation.dim(), 7);
+    assert_eq!(sped.env.spec().observation.dim(), 8);
+    assert_eq!(sped.env.spec().observation.element_names[7], "measured_speed");
+    assert_eq!(sped.obs[7], 0.0, "the estimate starts at rest");
+    let (mut rows_plain, mut rows_sped) = (Vec::new(), Vec::new());
+    let _ = plain.run(&walk_action(), 3.0, |r| rows_plain.push((r.obs.clone(), r.get("forward_speed"))));
+    let _ = sped.run(&walk_action(), 3.0, |r| rows_sped.push((r.obs.clone(), r.get("forward_speed"))));
+    assert_eq!(rows_plain.len(), rows_sped.len());
+    let alpha = 0.01 / (tau + 0.01);
+    let (mut s, mut moved) = (0.0f64, 0.0f64);
+    for ((op, vp), (os, vs)) in rows_plain.iter().zip(&rows_sped) {
+        // The physics and the first seven elements do not see the key.
+        assert_eq!(op[..], os[..7]);
+        assert_eq!(vp, vs);
+        s += alpha * (f64::from(*vs) - s);
+        assert!((f64::from(os[7]) - s).abs() < 1e-5, "{} against {s}", os[7]);
+        moved = moved.max(s.abs());
+    }
+    assert!(moved > 0.1, "the walk's estimate never rose ({moved} m/s)");
+}

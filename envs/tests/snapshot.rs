@@ -64,6 +64,7 @@ fn a_restored_minitaur_continues_bit_for_bit() {
         ("randomize_shake_pitch_torque".to_owned(), Value::Number(0.5)),
         ("latency".to_owned(), Value::Number(0.01)),
         ("imu_noise".to_owned(), Value::Number(0.01)),
+        ("speed_observation_tau".to_owned(), Value::Number(0.2)),
     ]);
     check("minitaur", o, 300, 1000);
 }

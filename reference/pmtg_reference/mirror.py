@@ -30,6 +30,7 @@ TAU = 2 * math.pi
 MASK = (1 << 64) - 1
 FALL_UP_Z = 0.85
 RATE_LIMIT = 50.0
+SPEED_LIMIT = 5.0  # env.rs: the bound on measured_speed
 TG_FREQUENCY_MAX = 4.0
 TG_AMPLITUDE_MAX = 0.8
 TG_HEIGHT_RANGE = (-0.4, 0.6)
@@ -50,7 +51,7 @@ DEFAULTS = {
     "imu_noise": 0.0, "latency": 0.0, "fall_height": 0.10, "residual_limit": 0.3, "settle_seconds": 0.5,
     "tg_nominal_frequency": 2.690551, "tg_nominal_amplitude": 0.325257, "tg_nominal_height": -0.070604,
     "tg_swing_center": -0.044927, "tg_extension_amplitude": 0.27403, "tg_extension_difference": -0.08746,
-    "tg_swing_fraction": 0.166293, "kp": 1.0, "kd": 0.02,
+    "tg_swing_fraction": 0.166293, "kp": 1.0, "kd": 0.02, "speed_observation_tau": 0.0,
 }
 
 
@@ -300,10 +301,17 @@ class MirrorEnv:
             noise = self.c["imu_noise"] * rng.normal() if self.c["imu_noise"] > 0 else 0.0
             obs.append(v + noise)
         obs.append(self.target_speed(self.time))
+        low = [-math.pi, -math.pi, -RATE_LIMIT, -RATE_LIMIT, 0.0]
+        high = [math.pi, math.pi, RATE_LIMIT, RATE_LIMIT, self.v_max]
         if self.ctl.pmtg:
             obs += [math.sin(self.ctl.tg.phase), math.cos(self.ctl.tg.phase)]
-        low = [-math.pi, -math.pi, -RATE_LIMIT, -RATE_LIMIT, 0.0, -1.0, -1.0]
-        high = [math.pi, math.pi, RATE_LIMIT, RATE_LIMIT, self.v_max, 1.0, 1.0]
+            low += [-1.0, -1.0]
+            high += [1.0, 1.0]
+        if self.c["speed_observation_tau"] > 0:
+            # measured_speed: the step's forward speed, low-passed (env.rs).
+            obs.append(self.speed_estimate)
+            low.append(-SPEED_LIMIT)
+            high.append(SPEED_LIMIT)
         return np.array([min(max(o, lo), hi) for o, lo, hi in zip(obs, low, high)], dtype=np.float32)
 
     def _physics_step(self, targets, push) -> None:
@@ -323,6 +331,7 @@ class MirrorEnv:
         self.ctl.reset()
         self.time = 0.0
         self.steps = 0
+        self.speed_estimate = 0.0
         self.imu_history = deque()
         for _ in range(round(self.c["settle_seconds"] / self.c["physics_dt"])):
             X._physics_step(self.env.minitaur, [math.pi / 2] * 8)
@@ -347,6 +356,10 @@ class MirrorEnv:
         reward = self.reward(speed, target)
         q = m.GetTrueBaseOrientation()
         fell = X.up_z(q) < FALL_UP_Z or pos[2] < self.c["fall_height"]
+        tau = self.c["speed_observation_tau"]
+        if tau > 0:
+            dt = self.c["control_dt"]
+            self.speed_estimate += dt / (tau + dt) * (speed - self.speed_estimate)
         obs = self._observe(self.rng)
         info = {"forward_speed": speed, "target_speed": target, "fell": fell, "distance": pos[0],
                 "yaw": self.env._pybullet_client.getEulerFromQuaternion(q)[2], "u": u}

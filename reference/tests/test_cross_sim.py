@@ -137,3 +137,26 @@ def test_the_suites_set_changes_this_projects_side_only(monkeypatch):
     monkeypatch.setitem(ours.MODEL_OVERRIDES, "pushes", "true")
     t = ours.trace(config={"pushes": False, "episode_seconds": 1.0})
     assert max(abs(r["push_force"]) for r in t["rows"]) == 0.0
+
+
+def test_the_mirror_observes_the_low_passed_speed_as_the_env_does():
+    """`speed_observation_tau` > 0 appends measured_speed (env.rs): the
+    step's forward speed through the same first-order low-pass, 0 at reset;
+    off, the observation is the paper's seven elements."""
+    tau, dt = 0.3, 0.01
+    plain = mirror.MirrorEnv({"pushes": False, "episode_seconds": 1.0})
+    assert len(plain.reset(0)) == 7
+    plain.close()
+    env = mirror.MirrorEnv({"pushes": False, "episode_seconds": 1.0, "speed_observation_tau": tau})
+    obs = env.reset(0)
+    assert len(obs) == 8 and obs[7] == 0.0
+    s, top = 0.0, 0.0
+    for _ in range(100):
+        obs, _, term, trunc, info = env.step(np.zeros(11, dtype=np.float32))
+        s += dt / (tau + dt) * (info["forward_speed"] - s)
+        assert abs(float(obs[7]) - s) < 1e-6
+        top = max(top, abs(s))
+        if term or trunc:
+            break
+    env.close()
+    assert top > 0.01, "the open-loop walk's estimate never moved"

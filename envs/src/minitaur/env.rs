@@ -13,6 +13,12 @@
 //! * `reactive`: action the 8 leg-pose values around the neutral stance
 //!   (`u = u_fb`); observation the first five of the above.
 //!
+//! With `speed_observation_tau` > 0 either observation ends in one more
+//! element, `measured_speed`: the reward's forward speed `v` through a
+//! first-order low-pass, `s += dt / (tau + dt) (v - s)` once per control
+//! step, 0 at reset. The paper's policy sees no speed (0, the default), so its
+//! speed is open loop: whatever the gait gives in the simulator at hand.
+//!
 //! Target speed: 0 until `ramp_up_start`, linear to `v_max` at `ramp_up_end`,
 //! held until `ramp_down_start`, linear to 0 at `ramp_down_end`, then 0 (the
 //! knots are fractions of the episode). Reward per control step:
@@ -65,6 +71,8 @@ pub const TG_HEIGHT_RANGE: (f32, f32) = (-0.4, 0.6);
 pub const REACTIVE_LIMIT: f32 = 0.8;
 /// Observation bound on the IMU rates (rad/s); readings are clamped to it.
 pub const RATE_LIMIT: f32 = 50.0;
+/// Observation bound on `measured_speed` (m/s); the estimate is clamped to it.
+pub const SPEED_LIMIT: f32 = 5.0;
 
 /// The values of one episode for the keys that may be randomised.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -93,6 +101,8 @@ pub struct Minitaur {
     /// The session's `v_max`: the observation spec's bound on the target
     /// speed, which a per-episode `v_max` may not exceed.
     v_max_bound: f64,
+    /// The low-passed forward speed (m/s) `measured_speed` observes.
+    speed_estimate: f64,
     time: f64,
     steps: u32,
     max_steps: u32,
@@ -126,6 +136,7 @@ impl Minitaur {
             drawn: Vec::new(),
             imu_history: VecDeque::new(),
             v_max_bound,
+            speed_estimate: 0.0,
             time: 0.0,
             steps: 0,
             max_steps,
@@ -182,6 +193,9 @@ impl Minitaur {
         } else {
             legs
         };
+        if s.speed_tau > 0.0 {
+            observation.extend(&TensorSpec::from_elements("speed", &[("measured_speed", -SPEED_LIMIT, SPEED_LIMIT)]));
+        }
         let info_keys = info::info_keys(s.poses, &s.randomize);
         let spec = EnvSpec { observation, action, info_keys, max_episode_steps: max_steps, control_dt };
         Ok(Plan { s, layer, spec, max_steps })
@@ -229,6 +243,9 @@ impl Minitaur {
         obs[4] = self.s.task.target_speed(self.time) as f32;
         if self.s.pmtg {
             self.layer.write_phase(&mut obs[5..7]);
+        }
+        if self.s.speed_tau > 0.0 {
+            obs[obs.len() - 1] = self.speed_estimate as f32;
         }
         self.spec.observation.clamp(obs);
         self.last_obs.copy_from_slice(obs);
@@ -357,6 +374,7 @@ impl Env for Minitaur {
         self.layer.reset();
         self.time = 0.0;
         self.steps = 0;
+        self.speed_estimate = 0.0;
         self.imu_history.clear();
         let neutral = Self::motor_targets(&[0.0; 8]);
         for _ in 0..(self.s.settle / self.s.robot.physics_dt).round() as usize {
@@ -416,6 +434,10 @@ impl Env for Minitaur {
         let target = self.s.task.target_speed(self.time);
         let reward = self.s.task.reward(speed, target);
         let fell = self.robot.up_z() < FALL_UP_Z || end[2] < self.s.fall_height;
+        if self.s.speed_tau > 0.0 {
+            let dt = self.s.control_dt;
+            self.speed_estimate += dt / (self.s.speed_tau + dt) * (speed - self.speed_estimate);
+        }
         self.observe(rng, obs);
         self.write_info(info, &StepRecord { u, params, speed, push, fell, error: false });
         Transition { reward: reward as f32, terminated: fell, truncated: truncated && !fell }
@@ -443,6 +465,7 @@ impl Env for Minitaur {
         for r in &self.imu_history {
             w.f64s(r);
         }
+        w.f64(self.speed_estimate);
         w.f64(self.time);
         w.u64(u64::from(self.steps));
         w.f32s(&self.last_obs);
@@ -506,6 +529,7 @@ impl Env for Minitaur {
         let history = (0..n)
             .map(|_| r.f64s_exact(4, "IMU reading").map(|v| [v[0], v[1], v[2], v[3]]))
             .collect::<Result<VecDeque<_>, EnvError>>()?;
+        let speed_estimate = r.f64()?;
         let time = r.f64()?;
         let steps = u32::try_from(r.u64()?).map_err(|_| bad("step counter out of range"))?;
         let last_obs = r.f32s()?;
@@ -513,9 +537,13 @@ impl Env for Minitaur {
         if last_obs.len() != self.last_obs.len() || !time.is_finite() || steps > self.max_steps {
             return Err(bad("its observation size, time or step counter does not fit this env"));
         }
+        if !speed_estimate.is_finite() {
+            return Err(bad("its speed estimate is not finite"));
+        }
         (self.drawn, self.ep, self.robot, self.layer, self.pushes, self.shake) =
             (drawn, ep, robot, layer, pushes, shake);
         (self.imu_history, self.time, self.steps, self.last_obs) = (history, time, steps, last_obs);
+        self.speed_estimate = speed_estimate;
         Ok(())
     }
 

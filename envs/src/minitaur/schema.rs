@@ -181,6 +181,13 @@ impl MinitaurKind {
                         20.0,
                     )
                     .per_episode(),
+                    K::number(
+                        "speed_observation_tau",
+                        "observe the forward speed: > 0 appends measured_speed, the control step's world-x speed (the reward's v) through a first-order low-pass of this time constant (s), as a motion-capture or odometry estimate would give it; 0: not observed (the paper's 4-D IMU observation)",
+                        0.0,
+                        0.0,
+                        10.0,
+                    ),
                     K::number("fall_height", "fallen when the chassis is below this height (m)", 0.10, 0.0, 0.3),
                     K::number("residual_limit", "bound of the PMTG residuals (rad)", 0.3, 0.0, 1.5),
                     K::number(

@@ -34,6 +34,9 @@ pub(crate) struct Settings {
     pub latency: f64,
     /// Chassis shake RMS (N m) about roll and pitch unless randomised.
     pub shake_torque: [f64; 2],
+    /// Time constant (s) of the observed forward speed's low-pass; 0: the
+    /// speed is not observed.
+    pub speed_tau: f64,
     /// Fallen below this chassis height (m).
     pub fall_height: f64,
     /// Settling time at the neutral pose before each episode (s).
@@ -71,6 +74,7 @@ impl Settings {
             imu_noise: c.number("imu_noise"),
             latency: c.number("latency"),
             shake_torque: [c.number("shake_roll_torque"), c.number("shake_pitch_torque")],
+            speed_tau: c.number("speed_observation_tau"),
             fall_height: c.number("fall_height"),
             settle: c.number("settle_seconds"),
             poses: c.flag("info_body_poses"),
