@@ -46,6 +46,8 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   $A train --seed 1 --config-file docs/results/tg-walk/tg.toml --config tg_amplitude_cap=0.55 --out runs/walk-pmtg-tg25-cap055-seed1
   $A train --seed 1 --config-file docs/results/tg-fast25/tg.toml --config v_max=0.8 --out runs/fast-pmtg-tg25-seed1
   $A train --seed 1 --config-file docs/results/tg-bound25/tg.toml --out runs/bound-pmtg-tg25-seed1
+  # Session 15: the speed observed (not the paper's observation; docs/fidelity.md, session 15).
+  for s in 1 2 3; do $A train --seed $s --config speed_observation_tau=0.3 --out runs/walk-speedobs-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
