@@ -7,6 +7,7 @@ import numpy as np
 
 from pmtg_reference import mirror, transfer
 from pmtg_reference.loader import make_reference
+from speed_stats import noise
 
 def refined(**kw):
     e = make_reference(control_time_step=0.01, action_repeat=20)
@@ -27,13 +28,10 @@ def run(path, seed):
             if term or trunc: break
     finally:
         mirror.make_reference = orig; env.close()
-    v = np.asarray(v); k = 100; ma = np.convolve(v, np.ones(k) / k, mode="same")
-    return dict(err=float(np.mean(errs)), fell=bool(info["fell"]), steps=len(errs), hf=float((v - ma)[k:-k].std()))
+    return dict(err=float(np.mean(errs)), fell=bool(info["fell"]), steps=len(errs), hf=float(noise(v).std()))
 
-out = []
 for pol in sys.argv[1:]:
     with tempfile.TemporaryDirectory() as d:
         nom = transfer.nominal(Path(pol), Path(d))
         t0 = time.time(); r = run(nom, 1000003)
-    r["policy"] = pol; out.append(r)
     print(f"{Path(pol).parent.name}/{Path(pol).name}: refined reference err {r['err']:.3f} fell {r['fell']} steps {r['steps']} hf-std {r['hf']:.3f} ({time.time()-t0:.0f} s)", flush=True)

@@ -6,12 +6,11 @@ import numpy as np
 from pmtg_reference import ours, experiments as X
 from pmtg_reference.suite import TG_FILES
 from pmtg_reference.loader import make_reference
+from speed_stats import noise, peak_hz
 
 def hf(v):
-    v = np.asarray(v); k = 100
-    ma = np.convolve(v, np.ones(k) / k, mode="same"); h = (v - ma)[k:-k]
-    spec = np.abs(np.fft.rfft(h)); fr = np.fft.rfftfreq(len(h), 0.01)
-    return f"mean {v.mean():.3f} hf-std {h.std():.3f} mean|hf| {np.abs(h).mean():.3f} peak {fr[spec.argmax()]:.2f} Hz"
+    h = noise(v)
+    return f"mean {np.mean(v):.3f} hf-std {h.std():.3f} mean|hf| {np.abs(h).mean():.3f} peak {peak_hz(h):.2f} Hz"
 
 def replay(targets, iters=None, **kw):
     env = make_reference(**kw); m = env.minitaur; pb = env._pybullet_client
