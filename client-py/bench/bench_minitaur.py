@@ -15,6 +15,13 @@ ratio remote / in-process per round (issue 12's goal: at least 0.75).
 `--before` adds, each round, the native transport as it was before session 11:
 a second server with `--steppers 0` (every step on tokio's blocking pool) and
 the client's fixed 300 us spin (`PMTG_NATIVE_SPIN_US=300`).
+
+`--unix` adds, each round, the native transport to a second server on a Unix
+socket (`--listen unix:PATH`), beside the TCP loopback one.
+
+`--config KEY=VALUE` (repeatable) sets a `minitaur` config key on both sides,
+e.g. `--config self_collision=false` for a lighter physics step (about 25%
+faster), to see the ratio at a step closer to a faster host's.
 """
 from __future__ import annotations
 
@@ -33,16 +40,37 @@ from pmtg_client.connection import Connection
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
-def in_process(bench: str, steps: int) -> float:
-    out = subprocess.run([bench, "--env", "minitaur", "--steps", str(steps), "--batch", "1"],
-                         capture_output=True, text=True, check=True).stdout
+def in_process(bench: str, steps: int, config: list[str]) -> float:
+    cmd = [bench, "--env", "minitaur", "--steps", str(steps), "--batch", "1"]
+    for kv in config:
+        cmd += ["--config", kv]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
     m = re.search(r"^in-process\s+envs\s+1\s+(\d+) env-steps/s", out, re.M)
     if not m:
         raise RuntimeError(out)
     return float(m.group(1))
 
 
-def remote(address: str, transport: str, steps: int, spin_us: int | None = None) -> tuple[float, float, float]:
+def parse_config(pairs: list[str]) -> dict:
+    """`KEY=VALUE` pairs as the env's keyword config (bools, numbers, else strings)."""
+    out = {}
+    for kv in pairs:
+        k, sep, v = kv.partition("=")
+        if not sep:
+            raise SystemExit(f"--config {kv!r}: expected KEY=VALUE")
+        low = v.strip().lower()
+        if low in ("true", "false"):
+            out[k.strip()] = low == "true"
+        else:
+            try:
+                out[k.strip()] = float(v) if any(c in v for c in ".eE") else int(v)
+            except ValueError:
+                out[k.strip()] = v.strip()
+    return out
+
+
+def remote(address: str, transport: str, steps: int, spin_us: int | None = None,
+           config: dict | None = None) -> tuple[float, float, float]:
     import time
 
     old = os.environ.get("PMTG_NATIVE_SPIN_US")
@@ -56,7 +84,7 @@ def remote(address: str, transport: str, steps: int, spin_us: int | None = None)
                 del os.environ["PMTG_NATIVE_SPIN_US"]
             else:
                 os.environ["PMTG_NATIVE_SPIN_US"] = old
-    env = pmtg_client.PmtgEnv("minitaur", connection=conn, seed=0, episode_seconds=600.0)
+    env = pmtg_client.PmtgEnv("minitaur", connection=conn, seed=0, episode_seconds=600.0, **(config or {}))
     env.reset(seed=1)
     a = np.zeros(env.action_space.shape, np.float32)
     for _ in range(200):
@@ -79,7 +107,12 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--before", action="store_true",
                     help="also measure the native transport with session 10's server and client settings")
+    ap.add_argument("--unix", action="store_true",
+                    help="also measure the native transport to a server on a Unix socket")
+    ap.add_argument("--config", action="append", default=[], metavar="KEY=VALUE",
+                    help="a minitaur config key for both sides (repeatable)")
     args = ap.parse_args()
+    config = parse_config(args.config)
     bins = ROOT / "target" / "release"
     server = os.environ.get("PMTG_SERVER_BIN", str(bins / "pmtg-server"))
     transports = ["grpcio"]
@@ -94,23 +127,36 @@ def main() -> None:
     before = "native, before" if args.before and "native" in transports else None
     if before:
         ratios[before] = []
+    unix = "native, unix" if args.unix and "native" in transports else None
+    if unix:
+        ratios[unix] = []
+    extras = [c for c in (before, unix) if c]
+    import tempfile
+
     with contextlib.ExitStack() as stack:
         srv = stack.enter_context(pmtg_client.LocalServer(binary=server))
         old_srv = stack.enter_context(pmtg_client.LocalServer(binary=server, args=["--steppers", "0"])) if before else None
+        sock_dir = stack.enter_context(tempfile.TemporaryDirectory()) if unix else None
+        unix_srv = (stack.enter_context(pmtg_client.LocalServer(binary=server, listen=f"unix:{sock_dir}/pmtg.sock"))
+                    if unix else None)
+        if config:
+            print(f"config: {config}", flush=True)
         for rnd in range(args.rounds):
-            cases = ["in-process", *transports, *([before] if before else [])]
+            cases = ["in-process", *transports, *extras]
             if rnd % 2:
                 cases.reverse()
             got = {}
             for c in cases:
                 if c == "in-process":
-                    got[c] = (in_process(str(bins / "pmtg-bench"), args.steps), float("nan"), float("nan"))
+                    got[c] = (in_process(str(bins / "pmtg-bench"), args.steps, args.config), float("nan"), float("nan"))
                 elif c == before:
-                    got[c] = remote(old_srv.address, "native", args.steps, spin_us=300)
+                    got[c] = remote(old_srv.address, "native", args.steps, spin_us=300, config=config)
+                elif c == unix:
+                    got[c] = remote(unix_srv.address, "native", args.steps, config=config)
                 else:
-                    got[c] = remote(srv.address, c, args.steps)
+                    got[c] = remote(srv.address, c, args.steps, config=config)
             base = got["in-process"][0]
-            for c in ["in-process", *transports, *([before] if before else [])]:
+            for c in ["in-process", *transports, *extras]:
                 sps, p50, p99 = got[c]
                 extra = "" if c == "in-process" else f"   p50 {p50:7.1f} us   p99 {p99:7.1f} us   {sps / base:.2f}x"
                 if c != "in-process":

@@ -1,7 +1,7 @@
 //! `pmtg-bench`: throughput and latency of an env (figure-eight or minitaur),
 //! in-process and through the server (unary and streaming), for one env and a batch.
 //!
-//! `cargo run --release -p pmtg-server --bin pmtg-bench -- [--env ID] [--steps N] [--batch N] [--target ADDR]`
+//! `cargo run --release -p pmtg-server --bin pmtg-bench -- [--env ID] [--steps N] [--batch N] [--target ADDR] [--config KEY=VALUE]...`
 //!
 //! The minitaur runs the TG-only walk (zero action: the nominal open-loop
 //! gait) with pushes on, so no episode ends early.
@@ -36,6 +36,10 @@ struct Args {
     /// per size, in-process and through the server.
     #[arg(long)]
     frames: Option<usize>,
+    /// A config override for every session the benchmark makes (repeatable),
+    /// e.g. `--config self_collision=false`; checked like any creation key.
+    #[arg(long = "config", value_name = "KEY=VALUE")]
+    config: Vec<String>,
 }
 
 /// Frame sizes the render benchmark draws.
@@ -43,11 +47,10 @@ const FRAME_SIZES: [(u32, u32); 3] = [(84, 84), (480, 360), (1280, 720)];
 
 /// Milliseconds per frame of `env` (zero action, one frame per control step
 /// so the scene moves), in-process: the scene and the pixels.
-fn render_in_process(env: &str, frames: usize, (w, h): (u32, u32)) -> (f64, f64) {
+fn render_in_process(env: &str, cfg: &Overrides, frames: usize, (w, h): (u32, u32)) -> (f64, f64) {
     let catalog = pmtg_envs::catalog();
     let kind = catalog.get(env).expect("known env");
-    let mut s =
-        Session::new("bench", kind.as_ref(), &Overrides::new(), vec![1], AutoresetMode::NextStep).expect("session");
+    let mut s = Session::new("bench", kind.as_ref(), cfg, vec![1], AutoresetMode::NextStep).expect("session");
     s.reset(&SeedSpec::Continue, None).expect("reset");
     let zero = vec![0.0f32; s.spec().action.dim()];
     let (mut scene_t, mut pixel_t) = (Duration::ZERO, Duration::ZERO);
@@ -66,9 +69,8 @@ fn render_in_process(env: &str, frames: usize, (w, h): (u32, u32)) -> (f64, f64)
 
 /// Milliseconds per Render call of one copy through the server (the step
 /// between frames not counted).
-async fn render_remote(client: &Client, env: &str, frames: usize, (w, h): (u32, u32)) -> f64 {
-    let mut s =
-        client.create(env, &Overrides::new(), 1, &SeedSpec::Base(1), AutoresetMode::NextStep).await.expect("create");
+async fn render_remote(client: &Client, env: &str, cfg: &Overrides, frames: usize, (w, h): (u32, u32)) -> f64 {
+    let mut s = client.create(env, cfg, 1, &SeedSpec::Base(1), AutoresetMode::NextStep).await.expect("create");
     s.reset(&SeedSpec::Continue, None).await.expect("reset");
     let zero = vec![0.0f32; s.spec().action.dim()];
     let mut total = Duration::ZERO;
@@ -82,7 +84,7 @@ async fn render_remote(client: &Client, env: &str, frames: usize, (w, h): (u32, 
 }
 
 #[allow(clippy::print_stdout)]
-fn render_bench(args: &Args, frames: usize) {
+fn render_bench(args: &Args, cfg: &Overrides, frames: usize) {
     let env = args.env.as_str();
     println!("pmtg-bench --frames: {env}, {frames} frames per size (ms per frame)");
     let server_rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("rt");
@@ -91,8 +93,8 @@ fn render_bench(args: &Args, frames: usize) {
     let client_rt = tokio::runtime::Builder::new_current_thread().enable_all().build().expect("rt");
     let client = client_rt.block_on(Client::connect(&target)).expect("connect");
     for size in FRAME_SIZES {
-        let (scene, pixels) = render_in_process(env, frames, size);
-        let remote = client_rt.block_on(render_remote(&client, env, frames, size));
+        let (scene, pixels) = render_in_process(env, cfg, frames, size);
+        let remote = client_rt.block_on(render_remote(&client, env, cfg, frames, size));
         println!(
             "{:>4} x {:<4}  in-process: scene {scene:>7.3} ms + pixels {pixels:>7.3} ms   Render rpc (Rust client): {remote:>7.3} ms",
             size.0, size.1
@@ -131,12 +133,11 @@ fn report(name: &str, envs: usize, s: &Stats) {
     );
 }
 
-fn in_process(env: &str, steps: usize, envs: usize) -> Stats {
+fn in_process(env: &str, cfg: &Overrides, steps: usize, envs: usize) -> Stats {
     let catalog = pmtg_envs::catalog();
     let kind = catalog.get(env).expect("known env");
     let seeds = (0..envs as u64).collect();
-    let mut s =
-        Session::new("bench", kind.as_ref(), &Overrides::new(), seeds, AutoresetMode::NextStep).expect("session");
+    let mut s = Session::new("bench", kind.as_ref(), cfg, seeds, AutoresetMode::NextStep).expect("session");
     s.reset(&SeedSpec::Continue, None).expect("reset");
     let acts = actions(env, 1024, envs);
     let mut lat = Vec::with_capacity(steps);
@@ -149,9 +150,8 @@ fn in_process(env: &str, steps: usize, envs: usize) -> Stats {
     stats(&mut lat, start.elapsed())
 }
 
-async fn unary(client: &Client, env: &str, steps: usize, envs: usize) -> Stats {
-    let mut s =
-        client.create(env, &Overrides::new(), envs, &SeedSpec::Base(0), AutoresetMode::NextStep).await.expect("create");
+async fn unary(client: &Client, env: &str, cfg: &Overrides, steps: usize, envs: usize) -> Stats {
+    let mut s = client.create(env, cfg, envs, &SeedSpec::Base(0), AutoresetMode::NextStep).await.expect("create");
     s.reset(&SeedSpec::Continue, None).await.expect("reset");
     let acts = actions(env, 1024, envs);
     for k in 0..steps.min(200) / 4 {
@@ -169,9 +169,9 @@ async fn unary(client: &Client, env: &str, steps: usize, envs: usize) -> Stats {
     stats(&mut lat, total)
 }
 
-async fn stream(client: &Client, env: &str, steps: usize, envs: usize) -> Stats {
+async fn stream(client: &Client, env: &str, cfg: &Overrides, steps: usize, envs: usize) -> Stats {
     let mut st = client.stream().await.expect("stream");
-    let req = create_request(env, &Overrides::new(), envs, &SeedSpec::Base(0), AutoresetMode::NextStep);
+    let req = create_request(env, cfg, envs, &SeedSpec::Base(0), AutoresetMode::NextStep);
     let Rs::Create(c) = st.call(Rq::Create(req)).await.expect("create") else { panic!("create") };
     let id = c.session_id;
     st.call(Rq::Reset(proto::ResetRequest { session_id: id.clone(), ..Default::default() })).await.expect("reset");
@@ -195,20 +195,37 @@ async fn stream(client: &Client, env: &str, steps: usize, envs: usize) -> Stats 
 #[allow(clippy::print_stdout)]
 fn main() {
     let args = Args::parse();
+    let mut cfg = Overrides::new();
+    if let Err(e) = pmtg_core::config::parse_overrides(&args.config, "--config", &mut cfg) {
+        eprintln!("pmtg-bench: {e}");
+        std::process::exit(2);
+    }
+    let cfg = &cfg;
+    // The env and its config checked once, before any timing: a clear error, not a panic mid-run.
+    let catalog = pmtg_envs::catalog();
+    let kind = catalog.get(&args.env).unwrap_or_else(|e| {
+        eprintln!("pmtg-bench: {e}");
+        std::process::exit(2);
+    });
+    if let Err(e) = Session::new("check", kind.as_ref(), cfg, vec![1], AutoresetMode::NextStep) {
+        eprintln!("pmtg-bench: {e}");
+        std::process::exit(2);
+    }
     if let Some(frames) = args.frames {
-        render_bench(&args, frames.max(1));
+        render_bench(&args, cfg, frames.max(1));
         return;
     }
     let batch_steps = (args.steps / 8).max(100);
     let env = args.env.as_str();
     println!(
-        "pmtg-bench: {env} (pmtg controller), {} steps per single-env run, {} per batch run, {} cores",
+        "pmtg-bench: {env} (pmtg controller), {} steps per single-env run, {} per batch run, {} cores{}",
         args.steps,
         batch_steps,
-        std::thread::available_parallelism().map_or(1, |n| n.get())
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+        if args.config.is_empty() { String::new() } else { format!(", config {}", args.config.join(" ")) }
     );
-    report("in-process", 1, &in_process(env, args.steps, 1));
-    report("in-process batch", args.batch, &in_process(env, batch_steps, args.batch));
+    report("in-process", 1, &in_process(env, cfg, args.steps, 1));
+    report("in-process batch", args.batch, &in_process(env, cfg, batch_steps, args.batch));
 
     let server_rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("rt");
     let (target, _stop) = pmtg_server::target_or_local(&server_rt, args.target.as_deref(), ServerConfig::default())
@@ -216,9 +233,17 @@ fn main() {
     let client_rt = tokio::runtime::Builder::new_current_thread().enable_all().build().expect("rt");
     client_rt.block_on(async {
         let client = Client::connect(&target).await.expect("connect");
-        report("remote unary (Rust client)", 1, &unary(&client, env, args.steps, 1).await);
-        report("remote stream (Rust client)", 1, &stream(&client, env, args.steps, 1).await);
-        report("remote unary batch (Rust client)", args.batch, &unary(&client, env, batch_steps, args.batch).await);
-        report("remote stream batch (Rust client)", args.batch, &stream(&client, env, batch_steps, args.batch).await);
+        report("remote unary (Rust client)", 1, &unary(&client, env, cfg, args.steps, 1).await);
+        report("remote stream (Rust client)", 1, &stream(&client, env, cfg, args.steps, 1).await);
+        report(
+            "remote unary batch (Rust client)",
+            args.batch,
+            &unary(&client, env, cfg, batch_steps, args.batch).await,
+        );
+        report(
+            "remote stream batch (Rust client)",
+            args.batch,
+            &stream(&client, env, cfg, batch_steps, args.batch).await,
+        );
     });
 }
