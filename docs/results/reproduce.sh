@@ -48,6 +48,8 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   $A train --seed 1 --config-file docs/results/tg-bound25/tg.toml --out runs/bound-pmtg-tg25-seed1
   # Session 15: the speed observed (not the paper's observation; docs/fidelity.md, session 15).
   for s in 1 2 3; do $A train --seed $s --config speed_observation_tau=0.3 --out runs/walk-speedobs-seed$s; done
+  # Session 16: the same, paid to keep off the side rails (self_contact_cost; docs/fidelity.md, session 16).
+  for s in 1 2 3; do $A train --seed $s --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --out runs/walk-railcost-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then

@@ -338,3 +338,29 @@ fn measured_speed_is_the_reward_speed_low_passed_and_leaves_the_rest_of_the_obse
     }
     assert!(moved > 0.1, "the walk's estimate never rose ({moved} m/s)");
 }
+
+#[test]
+fn the_self_contact_cost_takes_the_link_force_off_the_reward_and_leaves_the_physics_alone() {
+    let cost = 0.002;
+    let base = [no_pushes(), ("episode_seconds", Value::Number(3.0))];
+    let mut with = base.to_vec();
+    with.push(("self_contact_cost", Value::Number(cost)));
+    let mut plain = Run::new(&base, 4);
+    let mut costed = Run::new(&with, 4);
+    assert_eq!(plain.env.spec(), costed.env.spec(), "a reward term: the spec does not change");
+    let (mut touched, mut taken) = (0, 0.0f64);
+    for _ in 0..300 {
+        let a = walk_action();
+        let rp = plain.env.step(&a, &mut plain.rng, &mut plain.obs, &mut plain.info);
+        let rc = costed.env.step(&a, &mut costed.rng, &mut costed.obs, &mut costed.info);
+        assert_eq!(plain.obs, costed.obs);
+        assert_eq!(plain.info, costed.info);
+        let force = f64::from(costed.get("self_contact_force"));
+        let want = f64::from(rp.reward) - cost * force;
+        assert!((f64::from(rc.reward) - want).abs() < 1e-5, "{} against {want}", rc.reward);
+        touched += usize::from(force > 0.0);
+        taken += f64::from(rp.reward) - f64::from(rc.reward);
+        assert!(!rp.terminated);
+    }
+    assert!(touched > 100 && taken > 1.0, "the walk hardly touched a rail ({touched} steps, {taken} reward)");
+}

@@ -52,6 +52,7 @@ DEFAULTS = {
     "tg_nominal_frequency": 2.690551, "tg_nominal_amplitude": 0.325257, "tg_nominal_height": -0.070604,
     "tg_swing_center": -0.044927, "tg_extension_amplitude": 0.27403, "tg_extension_difference": -0.08746,
     "tg_swing_fraction": 0.166293, "kp": 1.0, "kd": 0.02, "speed_observation_tau": 0.0,
+    "self_contact_cost": 0.0,
 }
 
 
@@ -354,6 +355,10 @@ class MirrorEnv:
         speed = (pos[0] - x0) / self.c["control_dt"]
         target = self.target_speed(self.time)
         reward = self.reward(speed, target)
+        if self.c["self_contact_cost"] > 0:
+            # The env's training term on the reference's own link-link contacts
+            # (robot-robot contact points after the step's last physics step).
+            reward -= self.c["self_contact_cost"] * self.self_contact_force()
         q = m.GetTrueBaseOrientation()
         fell = X.up_z(q) < FALL_UP_Z or pos[2] < self.c["fall_height"]
         tau = self.c["speed_observation_tau"]
@@ -365,6 +370,12 @@ class MirrorEnv:
                 "yaw": self.env._pybullet_client.getEulerFromQuaternion(q)[2], "u": u}
         truncated = self.steps >= self.max_steps and not fell
         return obs, reward, fell, truncated, info
+
+    def self_contact_force(self) -> float:
+        """Summed normal force (N) of the robot's contacts with itself after
+        the last physics step (the env info's `self_contact_force`)."""
+        m = self.env.minitaur
+        return float(sum(c[9] for c in m._pybullet_client.getContactPoints(m.quadruped, m.quadruped)))
 
     def close(self) -> None:
         if self.env is not None:

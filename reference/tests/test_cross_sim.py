@@ -160,3 +160,22 @@ def test_the_mirror_observes_the_low_passed_speed_as_the_env_does():
             break
     env.close()
     assert top > 0.01, "the open-loop walk's estimate never moved"
+
+
+def test_the_mirror_takes_the_self_contact_cost_off_the_reward_as_the_env_does():
+    """`self_contact_cost` > 0 (a training term, env.rs): each step's reward
+    loses that much per newton of the robot's contacts with itself after the
+    step's last physics step; 0 leaves the paper's reward."""
+    cost = 0.002
+    env = mirror.MirrorEnv({"pushes": False, "episode_seconds": 2.0, "self_contact_cost": cost})
+    env.reset(0)
+    touched = 0
+    while True:
+        _, r, term, trunc, info = env.step(np.zeros(11, dtype=np.float32))
+        f = env.self_contact_force()
+        assert abs(r - (env.reward(info["forward_speed"], info["target_speed"]) - cost * f)) < 1e-12
+        touched += f > 0
+        if term or trunc:
+            break
+    env.close()
+    assert touched > 0, "the open-loop walk never touched a side rail: the test checks nothing"

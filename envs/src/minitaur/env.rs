@@ -25,7 +25,10 @@
 //! `v_max exp(-(v - v_T)^2 / (2 sigma^2))`, `sigma = sigma_ratio v_max`, with
 //! `v` the chassis' displacement along the world x axis (the initial heading,
 //! as the reference env's base displacement) over the step divided by the
-//! step: walking off at an angle or in a circle does not count as forward. Random pushes (force on the chassis, vertical up to
+//! step: walking off at an angle or in a circle does not count as forward.
+//! With `self_contact_cost` > 0 (a training term, not the paper's) the step's
+//! reward also loses that much per newton of the info's `self_contact_force`.
+//! Random pushes (force on the chassis, vertical up to
 //! `push_vertical_max`, horizontal up to `push_horizontal_max` in a random
 //! direction) start at seeded random times with seeded random durations.
 //! Terminated when the robot falls (the chassis' up axis has world z below
@@ -432,7 +435,10 @@ impl Env for Minitaur {
         let end = self.robot.base_position();
         let speed = (end[0] - start[0]) / self.s.control_dt;
         let target = self.s.task.target_speed(self.time);
-        let reward = self.s.task.reward(speed, target);
+        let mut reward = self.s.task.reward(speed, target);
+        if self.s.task.contact_cost > 0.0 {
+            reward -= self.s.task.contact_penalty(self.robot.self_contact_force());
+        }
         let fell = self.robot.up_z() < FALL_UP_Z || end[2] < self.s.fall_height;
         if self.s.speed_tau > 0.0 {
             let dt = self.s.control_dt;

@@ -188,6 +188,14 @@ impl MinitaurKind {
                         0.0,
                         10.0,
                     ),
+                    K::number(
+                        "self_contact_cost",
+                        "a training term: the reward minus this many per newton of the link-link contact force at the control step's last physics step (the info's self_contact_force), so a gait that leans on the side rails pays for it; 0: the paper's reward",
+                        0.0,
+                        0.0,
+                        0.01,
+                    )
+                    .per_episode(),
                     K::number("fall_height", "fallen when the chassis is below this height (m)", 0.10, 0.0, 0.3),
                     K::number("residual_limit", "bound of the PMTG residuals (rad)", 0.3, 0.0, 1.5),
                     K::number(

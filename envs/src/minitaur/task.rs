@@ -32,6 +32,9 @@ pub struct Task {
     pub push_horizontal: f64,
     /// Push duration range (s).
     pub push_duration: (f64, f64),
+    /// `self_contact_cost`: reward per newton of link-link contact force
+    /// taken off each step (0: the paper's reward).
+    pub contact_cost: f64,
 }
 
 /// One push: a constant force on the chassis over `[start, end)`.
@@ -79,6 +82,7 @@ impl Task {
             push_vertical: c.number("push_vertical_max"),
             push_horizontal: c.number("push_horizontal_max"),
             push_duration: (dmin, dmax),
+            contact_cost: c.number("self_contact_cost"),
         })
     }
 
@@ -101,6 +105,12 @@ impl Task {
     /// The reward for forward speed `v` at target `v_t`: `v_max exp(-(v - v_t)^2 / (2 sigma^2))`.
     pub fn reward(&self, v: f64, v_t: f64) -> f64 {
         self.v_max * (-(v - v_t).powi(2) / (2.0 * self.sigma * self.sigma)).exp()
+    }
+
+    /// The training term `self_contact_cost` takes off a step's reward for a
+    /// link-link contact force of `force` N.
+    pub fn contact_penalty(&self, force: f64) -> f64 {
+        self.contact_cost * force
     }
 
     /// This episode's pushes into `out` (cleared first), sorted by start; five
