@@ -31,6 +31,7 @@ import pathlib
 import re
 import statistics
 import subprocess
+import tempfile
 
 import numpy as np
 
@@ -49,24 +50,6 @@ def in_process(bench: str, steps: int, config: list[str]) -> float:
     if not m:
         raise RuntimeError(out)
     return float(m.group(1))
-
-
-def parse_config(pairs: list[str]) -> dict:
-    """`KEY=VALUE` pairs as the env's keyword config (bools, numbers, else strings)."""
-    out = {}
-    for kv in pairs:
-        k, sep, v = kv.partition("=")
-        if not sep:
-            raise SystemExit(f"--config {kv!r}: expected KEY=VALUE")
-        low = v.strip().lower()
-        if low in ("true", "false"):
-            out[k.strip()] = low == "true"
-        else:
-            try:
-                out[k.strip()] = float(v) if any(c in v for c in ".eE") else int(v)
-            except ValueError:
-                out[k.strip()] = v.strip()
-    return out
 
 
 def remote(address: str, transport: str, steps: int, spin_us: int | None = None,
@@ -112,7 +95,10 @@ def main() -> None:
     ap.add_argument("--config", action="append", default=[], metavar="KEY=VALUE",
                     help="a minitaur config key for both sides (repeatable)")
     args = ap.parse_args()
-    config = parse_config(args.config)
+    try:
+        config = pmtg_client.config_pairs(args.config)
+    except ValueError as e:
+        raise SystemExit(str(e)) from None
     bins = ROOT / "target" / "release"
     server = os.environ.get("PMTG_SERVER_BIN", str(bins / "pmtg-server"))
     transports = ["grpcio"]
@@ -131,8 +117,6 @@ def main() -> None:
     if unix:
         ratios[unix] = []
     extras = [c for c in (before, unix) if c]
-    import tempfile
-
     with contextlib.ExitStack() as stack:
         srv = stack.enter_context(pmtg_client.LocalServer(binary=server))
         old_srv = stack.enter_context(pmtg_client.LocalServer(binary=server, args=["--steppers", "0"])) if before else None

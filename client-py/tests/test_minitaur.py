@@ -67,3 +67,19 @@ def test_domain_randomisation_draws_per_episode_from_the_seed(target):
         pmtg_client.make("minitaur", target=target, **pmtg_client.randomize_config("mass=1:2"))
     with pytest.raises(pmtg_client.InvalidArgumentError, match="randomize_friction"):
         pmtg_client.make("minitaur", target=target, friction=0.1, randomize_friction=0.3)
+
+
+def test_config_pairs_type_the_command_lines_values(target):
+    """`KEY=VALUE` pairs (the bench's and the PPO scripts' `--config`) as
+    typed config: bools, ints, floats, else strings, later pairs winning; a
+    pair without `=` names the flag; the server takes the result as keys."""
+    import pytest
+
+    cfg = pmtg_client.config_pairs(["pushes=false", "push_count=2", "v_max=0.3", "gait=trot", "v_max=0.35"])
+    assert cfg == {"pushes": False, "push_count": 2, "v_max": 0.35, "gait": "trot"}
+    assert type(cfg["push_count"]) is int and type(cfg["v_max"]) is float
+    with pytest.raises(ValueError, match="--ppo 'lr'"):
+        pmtg_client.config_pairs(["lr"], flag="--ppo")
+    env = pmtg_client.make("minitaur", target=target, episode_seconds=0.05, **cfg)
+    env.reset(seed=0)
+    env.close()

@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from . import errors, replay
-from .config import randomize_config
+from .config import config_pairs, randomize_config
 from .connection import DEFAULT_TARGET, PROTOCOL_VERSION, Connection, EnvInfo, EnvSpec, Session, StepResult
 from .evaluation import Evaluation, EvaluationReport, SuiteInfo, evaluate, evaluate_model, example_policy, verify_report
 from .env import GYM_IDS, PmtgEnv, PmtgVectorEnv, register_envs
@@ -23,7 +23,7 @@ __all__ = [
     "DEFAULT_TARGET", "GYM_IDS", "PROTOCOL_VERSION", "Connection", "DeadlineExceededError", "EnvInfo", "EnvSpec",
     "FailedPreconditionError", "InternalServerError", "InvalidArgumentError", "LocalServer", "NotFoundError",
     "PmtgEnv", "PmtgError", "PmtgVectorEnv", "ProtocolError", "ReplicaLostError", "ResourceExhaustedError", "ServerUnavailableError",
-    "Evaluation", "EvaluationReport", "Session", "SessionClosedError", "SuiteInfo", "evaluate", "evaluate_model", "example_policy", "verify_report", "StepResult", "UnauthenticatedError", "errors", "find_server_binary", "make", "make_sb3_vec_env", "make_vec", "randomize_config", "register_envs",
+    "Evaluation", "EvaluationReport", "Session", "SessionClosedError", "SuiteInfo", "evaluate", "evaluate_model", "example_policy", "verify_report", "StepResult", "UnauthenticatedError", "errors", "find_server_binary", "make", "make_sb3_vec_env", "make_vec", "config_pairs", "randomize_config", "register_envs",
 ]
 
 

@@ -1,8 +1,35 @@
-"""Config helpers shared by every trainer: the Minitaur's domain-randomisation
-spec in the syntax `pmtg-ars train --randomize` takes."""
+"""Config helpers shared by every trainer: command-line `KEY=VALUE` pairs, and
+the Minitaur's domain-randomisation spec in the syntax `pmtg-ars train
+--randomize` takes."""
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
+from typing import Any
+
+
+def config_pairs(pairs: Iterable[str], flag: str = "--config") -> dict[str, Any]:
+    """Command-line `KEY=VALUE` pairs as env config (later pairs win): `true`
+    and `false` as bools, else an int, else a float, else the string. Only the
+    syntax is checked here (`ValueError` naming `flag` and the pair); the server
+    checks the keys and their bounds when the env is made."""
+    cfg: dict[str, Any] = {}
+    for p in pairs:
+        if "=" not in p:
+            raise ValueError(f"{flag} {p!r}: expected KEY=VALUE")
+        k, v = p.split("=", 1)
+        val: Any = v
+        if v in ("true", "false"):
+            val = v == "true"
+        else:
+            for conv in (int, float):
+                try:
+                    val = conv(v)
+                    break
+                except ValueError:
+                    pass
+        cfg[k.strip()] = val
+    return cfg
 
 
 def randomize_config(spec: str) -> dict[str, float]:

@@ -4,7 +4,8 @@
 """For every slow-walk PMTG policy of a transfer table (seed 1000003, pushes on, nominal config):
 the summed link-link normal force per control step here (the info row's `self_contact_force`)
 and there (PyBullet's robot-robot contact points after each control step's last physics step, as
-`diagnose contacts` sums them), beside each side's mean |v - v_T| and per-step speed noise."""
+`MirrorEnv.self_contact_force`), beside each side's mean |v - v_T| and per-step speed noise.
+It prints one row per file; `rail_force_summary.py` summarises the rows."""
 import csv, json, subprocess, sys, tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -29,27 +30,24 @@ def here(policy):
     v = np.array([float(r["forward_speed"]) for r in rows])
     vt = np.array([float(r["target_speed"]) for r in rows])
     f = np.array([float(r["self_contact_force"]) for r in rows])
-    return dict(err=float(np.mean(np.abs(v - vt))), noise=noise_std(v), force=float(f.mean()),
-                force_median=float(np.median(f)), fell=rows[-1]["fell"] in ("1", "true", "True"))
+    return dict(err=float(np.mean(np.abs(v - vt))), noise=noise_std(v), force=float(f.mean()))
 
 
 def there(policy):
     p = json.load(open(policy)); c = dict(p["config"]); c["pushes"] = True
     env = mirror.MirrorEnv(c); act = mirror.make_policy(p); lo, hi = mirror.action_bounds(env.c)
     obs = env.reset(1000003)
-    m = env.env.minitaur
-    pb, q = m._pybullet_client, m.quadruped
     v, vt, f = [], [], []
     while True:
         obs, r, term, trunc, info = env.step(act(obs, lo, hi))
         v.append(info["forward_speed"]); vt.append(info["target_speed"])
-        f.append(sum(cp[9] for cp in pb.getContactPoints(q, q)))
+        f.append(env.self_contact_force())
         if term or trunc:
             break
     env.close()
     v, vt, f = np.array(v), np.array(vt), np.array(f)
     return dict(err=float(np.mean(np.abs(v - vt))), noise=noise_std(v), force=float(f.mean()),
-                force_median=float(np.median(f)), fell=bool(info["fell"]))
+                fell=bool(info["fell"]))
 
 
 def one(row):
@@ -62,25 +60,12 @@ def main():
     rows = json.load(open(sys.argv[1]))
     sel = [r for r in rows if r["bar"] == 0.08 and "walk" in r["policy"] and "vanilla" not in r["policy"]]
     sel = sel[int(sys.argv[2]) if len(sys.argv) > 2 else 0:]
-    out = []
     with ProcessPoolExecutor(2) as ex:
         for o in ex.map(one, sel):
-            out.append(o)
             h, t = o["here"], o["there"]
             print(f"{Path(o['policy']).name:58s} here err {h['err']:.3f} noise {h['noise']:.3f} force {h['force']:6.1f} | "
                   f"there err {t['err']:.3f} noise {t['noise']:.3f} force {t['force']:6.1f} fell={t['fell']}", flush=True)
-    hf = np.array([o["here"]["force"] for o in out]); tf = np.array([o["there"]["force"] for o in out])
-    te = np.array([o["there"]["err"] for o in out]); tn = np.array([o["there"]["noise"] for o in out])
-    ok = np.array([not o["there"]["fell"] and np.isfinite(o["there"]["noise"]) for o in out])
-    print(f"{len(out)} policies, {ok.sum()} without a fall there")
-    for name, x in (("force here", hf), ("force there", tf)):
-        for yname, y in (("error there", te), ("noise there", tn)):
-            print(f"Spearman({name}, {yname}) over the no-fall ones: {spearman(x[ok], y[ok]):+.2f}")
-
-
-def spearman(x, y):
-    rx, ry = np.argsort(np.argsort(x)), np.argsort(np.argsort(y))
-    return float(np.corrcoef(rx, ry)[0, 1])
+    print(f"{len(sel)} files; summarise the rows with scripts/session16/rail_force_summary.py")
 
 
 if __name__ == "__main__":

@@ -476,23 +476,10 @@ def run_ppo(env_id: str, controller: str, seed: int, steps: int, target: str, ou
 
 
 def _parse_config(pairs: Sequence[str]) -> dict[str, Any]:
-    cfg: dict[str, Any] = {}
-    for p in pairs:
-        if "=" not in p:
-            raise SystemExit(f"--config {p!r}: expected KEY=VALUE")
-        k, v = p.split("=", 1)
-        val: Any = v
-        if v in ("true", "false"):
-            val = v == "true"
-        else:
-            for conv in (int, float):
-                try:
-                    val = conv(v)
-                    break
-                except ValueError:
-                    pass
-        cfg[k.strip()] = val
-    return cfg
+    try:
+        return pmtg_client.config_pairs(pairs)
+    except ValueError as e:
+        raise SystemExit(str(e)) from None
 
 
 def read_config_file(path: str) -> dict[str, Any]:
