@@ -85,6 +85,7 @@ async fn restored_sessions_continue_bit_for_bit_and_bad_snapshots_are_refused() 
         ("randomize_motor_strength".to_owned(), Value::Number(0.1)),
         ("latency".to_owned(), Value::Number(0.02)),
         ("speed_observation_tau".to_owned(), Value::Number(0.2)),
+        ("speed_integral_limit".to_owned(), Value::Number(1.0)),
     ]);
     let _ = round_trip(&s, "minitaur", o, 200, 1000).await;
 

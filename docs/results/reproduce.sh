@@ -50,6 +50,12 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   for s in 1 2 3; do $A train --seed $s --config speed_observation_tau=0.3 --out runs/walk-speedobs-seed$s; done
   # Session 16: the same, paid to keep off the side rails (self_contact_cost; docs/fidelity.md, session 16).
   for s in 1 2 3; do $A train --seed $s --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --out runs/walk-railcost-seed$s; done
+  # Session 17: attempt 9, the same with domain randomisation (slow and fast walk); attempt 10, the
+  # speed error's integral observed too (speed_integral_limit; docs/fidelity.md, session 17).
+  for s in 1 2 3; do $A train --seed $s --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --randomize "$R_SPEC" --out runs/walk-rand-seed$s; done
+  $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --randomize "$R_SPEC" --out runs/fast-rand-seed1
+  for s in 1 2 3; do $A train --seed $s --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --out runs/walk-pi-seed$s; done
+  $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --out runs/fast-pi-seed1
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then

@@ -340,6 +340,43 @@ fn measured_speed_is_the_reward_speed_low_passed_and_leaves_the_rest_of_the_obse
 }
 
 #[test]
+fn the_speed_error_integral_sums_the_reward_speeds_shortfall_clamped_after_measured_speed() {
+    let limit = 0.05;
+    let base = [
+        no_pushes(),
+        ("episode_seconds", Value::Number(4.0)),
+        ("speed_observation_tau", Value::Number(0.3)),
+        // A target the open-loop walk cannot keep up with in the hold.
+        ("v_max", Value::Number(0.8)),
+    ];
+    let mut with = base.to_vec();
+    with.push(("speed_integral_limit", Value::Number(limit)));
+    let mut plain = Run::new(&base, 4);
+    let mut summed = Run::new(&with, 4);
+    let names = &summed.env.spec().observation.element_names;
+    assert_eq!(names.len(), 9);
+    assert_eq!((names[7].as_str(), names[8].as_str()), ("measured_speed", "speed_error_integral"));
+    assert_eq!(summed.obs[8], 0.0, "the integral starts at zero");
+    let (mut rows_plain, mut rows_summed) = (Vec::new(), Vec::new());
+    let get = |r: &Run| (r.obs.clone(), r.get("forward_speed"), r.get("target_speed"));
+    let _ = plain.run(&walk_action(), 4.0, |r| rows_plain.push(get(r)));
+    let _ = summed.run(&walk_action(), 4.0, |r| rows_summed.push(get(r)));
+    assert_eq!(rows_plain.len(), rows_summed.len());
+    let (mut i, mut clamped, mut behind) = (0.0f64, 0, 0);
+    for ((op, vp, _), (os, vs, ts)) in rows_plain.iter().zip(&rows_summed) {
+        // The physics and the first eight elements do not see the key.
+        assert_eq!(op[..], os[..8]);
+        assert_eq!(vp, vs);
+        i = (i + (f64::from(*ts) - f64::from(*vs)) * 0.01).clamp(-limit, limit);
+        assert!((f64::from(os[8]) - i).abs() < 1e-5, "{} against {i}", os[8]);
+        clamped += usize::from(i.abs() == limit);
+        behind += usize::from(i > 0.0);
+    }
+    // The walk runs ahead of the ramp's start, then falls behind the hold.
+    assert!(clamped > 10 && behind > 10, "the integral never reached its bound ({clamped} steps, {behind} behind)");
+}
+
+#[test]
 fn the_self_contact_cost_takes_the_link_force_off_the_reward_and_leaves_the_physics_alone() {
     let cost = 0.002;
     let base = [no_pushes(), ("episode_seconds", Value::Number(3.0))];

@@ -65,6 +65,7 @@ fn a_restored_minitaur_continues_bit_for_bit() {
         ("latency".to_owned(), Value::Number(0.01)),
         ("imu_noise".to_owned(), Value::Number(0.01)),
         ("speed_observation_tau".to_owned(), Value::Number(0.2)),
+        ("speed_integral_limit".to_owned(), Value::Number(1.0)),
     ]);
     check("minitaur", o, 300, 1000);
 }

@@ -52,7 +52,7 @@ DEFAULTS = {
     "tg_nominal_frequency": 2.690551, "tg_nominal_amplitude": 0.325257, "tg_nominal_height": -0.070604,
     "tg_swing_center": -0.044927, "tg_extension_amplitude": 0.27403, "tg_extension_difference": -0.08746,
     "tg_swing_fraction": 0.166293, "kp": 1.0, "kd": 0.02, "speed_observation_tau": 0.0,
-    "self_contact_cost": 0.0,
+    "self_contact_cost": 0.0, "speed_integral_limit": 0.0,
 }
 
 
@@ -313,6 +313,12 @@ class MirrorEnv:
             obs.append(self.speed_estimate)
             low.append(-SPEED_LIMIT)
             high.append(SPEED_LIMIT)
+        if self.c["speed_integral_limit"] > 0:
+            # speed_error_integral: the clamped sum of (v_T - v) dt (env.rs).
+            b = self.c["speed_integral_limit"]
+            obs.append(self.speed_integral)
+            low.append(-b)
+            high.append(b)
         return np.array([min(max(o, lo), hi) for o, lo, hi in zip(obs, low, high)], dtype=np.float32)
 
     def _physics_step(self, targets, push) -> None:
@@ -333,6 +339,7 @@ class MirrorEnv:
         self.time = 0.0
         self.steps = 0
         self.speed_estimate = 0.0
+        self.speed_integral = 0.0
         self.imu_history = deque()
         for _ in range(round(self.c["settle_seconds"] / self.c["physics_dt"])):
             X._physics_step(self.env.minitaur, [math.pi / 2] * 8)
@@ -365,6 +372,9 @@ class MirrorEnv:
         if tau > 0:
             dt = self.c["control_dt"]
             self.speed_estimate += dt / (tau + dt) * (speed - self.speed_estimate)
+        limit = self.c["speed_integral_limit"]
+        if limit > 0:
+            self.speed_integral = min(max(self.speed_integral + (target - speed) * self.c["control_dt"], -limit), limit)
         obs = self._observe(self.rng)
         info = {"forward_speed": speed, "target_speed": target, "fell": fell, "distance": pos[0],
                 "yaw": self.env._pybullet_client.getEulerFromQuaternion(q)[2], "u": u}

@@ -162,6 +162,28 @@ def test_the_mirror_observes_the_low_passed_speed_as_the_env_does():
     assert top > 0.01, "the open-loop walk's estimate never moved"
 
 
+def test_the_mirror_observes_the_clamped_speed_error_integral_as_the_env_does():
+    """`speed_integral_limit` > 0 appends speed_error_integral after
+    measured_speed (env.rs): the sum of (target - forward speed) x dt,
+    clamped to the limit, 0 at reset."""
+    limit, dt = 0.05, 0.01
+    env = mirror.MirrorEnv({"pushes": False, "episode_seconds": 4.0, "v_max": 0.8,
+                            "speed_observation_tau": 0.3, "speed_integral_limit": limit})
+    obs = env.reset(0)
+    assert len(obs) == 9 and obs[8] == 0.0
+    i, clamped, behind = 0.0, 0, 0
+    for _ in range(400):
+        obs, _, term, trunc, info = env.step(np.zeros(11, dtype=np.float32))
+        i = min(max(i + (info["target_speed"] - info["forward_speed"]) * dt, -limit), limit)
+        assert abs(float(obs[8]) - i) < 1e-6
+        clamped += abs(i) == limit
+        behind += i > 0
+        if term or trunc:
+            break
+    env.close()
+    assert clamped > 10 and behind > 10, (clamped, behind)
+
+
 def test_the_mirror_takes_the_self_contact_cost_off_the_reward_as_the_env_does():
     """`self_contact_cost` > 0 (a training term, env.rs): each step's reward
     loses that much per newton of the robot's contacts with itself after the

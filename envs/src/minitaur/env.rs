@@ -18,6 +18,11 @@
 //! first-order low-pass, `s += dt / (tau + dt) (v - s)` once per control
 //! step, 0 at reset. The paper's policy sees no speed (0, the default), so its
 //! speed is open loop: whatever the gait gives in the simulator at hand.
+//! With `speed_integral_limit` > 0 it ends (after `measured_speed`, if that
+//! is on) in `speed_error_integral`: `I += (v_T - v) control_dt` once per
+//! control step, clamped to the limit, 0 at reset (how far, in m, the robot
+//! is behind the target's distance): a linear policy on it and the speeds is
+//! a PI speed controller.
 //!
 //! Target speed: 0 until `ramp_up_start`, linear to `v_max` at `ramp_up_end`,
 //! held until `ramp_down_start`, linear to 0 at `ramp_down_end`, then 0 (the
@@ -106,6 +111,8 @@ pub struct Minitaur {
     v_max_bound: f64,
     /// The low-passed forward speed (m/s) `measured_speed` observes.
     speed_estimate: f64,
+    /// The clamped integral (m) of the speed error `speed_error_integral` observes.
+    speed_integral: f64,
     time: f64,
     steps: u32,
     max_steps: u32,
@@ -140,6 +147,7 @@ impl Minitaur {
             imu_history: VecDeque::new(),
             v_max_bound,
             speed_estimate: 0.0,
+            speed_integral: 0.0,
             time: 0.0,
             steps: 0,
             max_steps,
@@ -199,6 +207,10 @@ impl Minitaur {
         if s.speed_tau > 0.0 {
             observation.extend(&TensorSpec::from_elements("speed", &[("measured_speed", -SPEED_LIMIT, SPEED_LIMIT)]));
         }
+        if s.speed_integral_limit > 0.0 {
+            let b = s.speed_integral_limit as f32;
+            observation.extend(&TensorSpec::from_elements("speed_integral", &[("speed_error_integral", -b, b)]));
+        }
         let info_keys = info::info_keys(s.poses, &s.randomize);
         let spec = EnvSpec { observation, action, info_keys, max_episode_steps: max_steps, control_dt };
         Ok(Plan { s, layer, spec, max_steps })
@@ -247,8 +259,13 @@ impl Minitaur {
         if self.s.pmtg {
             self.layer.write_phase(&mut obs[5..7]);
         }
+        let mut tail = obs.len();
+        if self.s.speed_integral_limit > 0.0 {
+            tail -= 1;
+            obs[tail] = self.speed_integral as f32;
+        }
         if self.s.speed_tau > 0.0 {
-            obs[obs.len() - 1] = self.speed_estimate as f32;
+            obs[tail - 1] = self.speed_estimate as f32;
         }
         self.spec.observation.clamp(obs);
         self.last_obs.copy_from_slice(obs);
@@ -378,6 +395,7 @@ impl Env for Minitaur {
         self.time = 0.0;
         self.steps = 0;
         self.speed_estimate = 0.0;
+        self.speed_integral = 0.0;
         self.imu_history.clear();
         let neutral = Self::motor_targets(&[0.0; 8]);
         for _ in 0..(self.s.settle / self.s.robot.physics_dt).round() as usize {
@@ -444,6 +462,10 @@ impl Env for Minitaur {
             let dt = self.s.control_dt;
             self.speed_estimate += dt / (self.s.speed_tau + dt) * (speed - self.speed_estimate);
         }
+        if self.s.speed_integral_limit > 0.0 {
+            let limit = self.s.speed_integral_limit;
+            self.speed_integral = (self.speed_integral + (target - speed) * self.s.control_dt).clamp(-limit, limit);
+        }
         self.observe(rng, obs);
         self.write_info(info, &StepRecord { u, params, speed, push, fell, error: false });
         Transition { reward: reward as f32, terminated: fell, truncated: truncated && !fell }
@@ -472,6 +494,10 @@ impl Env for Minitaur {
             w.f64s(r);
         }
         w.f64(self.speed_estimate);
+        if self.s.speed_integral_limit > 0.0 {
+            // Only when observed: states without the key keep their bytes.
+            w.f64(self.speed_integral);
+        }
         w.f64(self.time);
         w.u64(u64::from(self.steps));
         w.f32s(&self.last_obs);
@@ -536,6 +562,7 @@ impl Env for Minitaur {
             .map(|_| r.f64s_exact(4, "IMU reading").map(|v| [v[0], v[1], v[2], v[3]]))
             .collect::<Result<VecDeque<_>, EnvError>>()?;
         let speed_estimate = r.f64()?;
+        let speed_integral = if self.s.speed_integral_limit > 0.0 { r.f64()? } else { 0.0 };
         let time = r.f64()?;
         let steps = u32::try_from(r.u64()?).map_err(|_| bad("step counter out of range"))?;
         let last_obs = r.f32s()?;
@@ -546,10 +573,17 @@ impl Env for Minitaur {
         if !speed_estimate.is_finite() {
             return Err(bad("its speed estimate is not finite"));
         }
+        if !speed_integral.is_finite() || speed_integral.abs() > self.s.speed_integral_limit {
+            return Err(bad(format!(
+                "its speed-error integral {speed_integral} is outside +-{} (speed_integral_limit)",
+                self.s.speed_integral_limit
+            )));
+        }
         (self.drawn, self.ep, self.robot, self.layer, self.pushes, self.shake) =
             (drawn, ep, robot, layer, pushes, shake);
         (self.imu_history, self.time, self.steps, self.last_obs) = (history, time, steps, last_obs);
         self.speed_estimate = speed_estimate;
+        self.speed_integral = speed_integral;
         Ok(())
     }
 

@@ -189,6 +189,13 @@ impl MinitaurKind {
                         10.0,
                     ),
                     K::number(
+                        "speed_integral_limit",
+                        "observe the speed error's integral: > 0 appends speed_error_integral, the sum over control steps of (target speed - the reward's v) x control_dt (m: how far the robot is behind the target's distance), clamped to +-this bound (m) against wind-up, 0 at reset; with it a linear policy is a PI speed controller; 0: not observed (the paper's observation)",
+                        0.0,
+                        0.0,
+                        10.0,
+                    ),
+                    K::number(
                         "self_contact_cost",
                         "a training term: the reward minus this many per newton of the link-link contact force at the control step's last physics step (the info's self_contact_force), so a gait that leans on the side rails pays for it; 0: the paper's reward",
                         0.0,

@@ -37,6 +37,8 @@ pub(crate) struct Settings {
     /// Time constant (s) of the observed forward speed's low-pass; 0: the
     /// speed is not observed.
     pub speed_tau: f64,
+    /// Bound (m) of the observed speed-error integral; 0: not observed.
+    pub speed_integral_limit: f64,
     /// Fallen below this chassis height (m).
     pub fall_height: f64,
     /// Settling time at the neutral pose before each episode (s).
@@ -75,6 +77,7 @@ impl Settings {
             latency: c.number("latency"),
             shake_torque: [c.number("shake_roll_torque"), c.number("shake_pitch_torque")],
             speed_tau: c.number("speed_observation_tau"),
+            speed_integral_limit: c.number("speed_integral_limit"),
             fall_height: c.number("fall_height"),
             settle: c.number("settle_seconds"),
             poses: c.flag("info_body_poses"),
