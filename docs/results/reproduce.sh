@@ -56,6 +56,9 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --randomize "$R_SPEC" --out runs/fast-rand-seed1
   for s in 1 2 3; do $A train --seed $s --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --out runs/walk-pi-seed$s; done
   $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --out runs/fast-pi-seed1
+  # Session 18: attempt 11, a sharper speed reward (sigma_ratio; docs/fidelity.md, session 18).
+  for s in 1 2 3; do $A train --seed $s --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --config sigma_ratio=0.25 --out runs/walk-sharp-seed$s; done
+  $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --config sigma_ratio=0.25 --out runs/fast-sharp-seed1
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
