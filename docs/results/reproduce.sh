@@ -56,15 +56,18 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --randomize "$R_SPEC" --out runs/fast-rand-seed1
   for s in 1 2 3; do $A train --seed $s --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --out runs/walk-pi-seed$s; done
   $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --out runs/fast-pi-seed1
+  # Attempt 10's setup (session 17), the base of the session 18-19 runs, and the fast walk's TG and v_max.
+  PI=(--config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3)
+  FAST=(--config-file docs/results/tg-fast/tg.toml --config v_max=0.8)
   # Session 18: attempt 11, a sharper speed reward (sigma_ratio; docs/fidelity.md, session 18).
-  for s in 1 2 3; do $A train --seed $s --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --config sigma_ratio=0.25 --out runs/walk-sharp-seed$s; done
-  $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --config sigma_ratio=0.25 --out runs/fast-sharp-seed1
+  for s in 1 2 3; do $A train --seed $s "${PI[@]}" --config sigma_ratio=0.25 --out runs/walk-sharp-seed$s; done
+  $A train --seed 1 "${FAST[@]}" "${PI[@]}" --config sigma_ratio=0.25 --out runs/fast-sharp-seed1
   # Session 19: attempt 12, attempt 11 with the residuals bounded at 0.1 rad (the fast walk: attempt 10
   # with it); attempt 11's recipe on fresh seeds 4-6 and attempt 10's fast walk on seed 2 (docs/fidelity.md, session 19).
-  for s in 1 2 3; do $A train --seed $s --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --config residual_limit=0.1 --config sigma_ratio=0.25 --out runs/walk-sharp-res01-seed$s; done
-  $A train --seed 1 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --config residual_limit=0.1 --out runs/fast-pi-res01-seed1
-  for s in 4 5 6; do $A train --seed $s --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --config sigma_ratio=0.25 --out runs/walk-sharp-seed$s; done
-  $A train --seed 2 --config-file docs/results/tg-fast/tg.toml --config v_max=0.8 --config speed_observation_tau=0.3 --config self_contact_cost=0.0005 --config speed_integral_limit=0.3 --out runs/fast-pi-seed2
+  for s in 1 2 3; do $A train --seed $s "${PI[@]}" --config residual_limit=0.1 --config sigma_ratio=0.25 --out runs/walk-sharp-res01-seed$s; done
+  $A train --seed 1 "${FAST[@]}" "${PI[@]}" --config residual_limit=0.1 --out runs/fast-pi-res01-seed1
+  for s in 4 5 6; do $A train --seed $s "${PI[@]}" --config sigma_ratio=0.25 --out runs/walk-sharp-seed$s; done
+  $A train --seed 2 "${FAST[@]}" "${PI[@]}" --out runs/fast-pi-seed2
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then

@@ -1,17 +1,18 @@
-# Session 18 diagnostic (docs/fidelity.md): cd reference && PMTG_ARS_BIN=../target/release/pmtg-ars ../.venv-ref/bin/python scripts/session18/command_stats.py POLICY...
+# Session 18 diagnostic (docs/fidelity.md): cd reference && PYTHONPATH=. PMTG_ARS_BIN=../target/release/pmtg-ars ../.venv-ref/bin/python scripts/session18/command_stats.py POLICY...
 """What a policy does here on seed 1000003 (pushes on): its TG modulation, how much its leg
 commands change from one control step to the next, and the side-rail force, from `pmtg-ars eval`'s
 trace. Here only: nothing in it runs the reference."""
-import csv, os, subprocess, sys, tempfile
+import csv, subprocess, sys, tempfile
 from pathlib import Path
 
 import numpy as np
 
-ARS = os.environ.get("PMTG_ARS_BIN", "../target/release/pmtg-ars")
+from pmtg_reference import transfer
 
 
 def trace(policy, out):
-    subprocess.run([ARS, "eval", "--policy", policy, "--summary-only", "--out", out],
+    subprocess.run([transfer.ars_binary(), "eval", "--policy", policy, "--seed", "1000003", "--pushes", "true",
+                    "--summary-only", "--out", out],
                    check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rows = list(csv.DictReader(open(Path(out) / "trace.csv")))
     return lambda k: np.array([float(r[k]) for r in rows])
