@@ -55,13 +55,15 @@ fn a_restored_figure_eight_continues_bit_for_bit() {
 
 #[test]
 fn a_restored_minitaur_continues_bit_for_bit() {
-    // Randomised, with latency (a history buffer), pushes and a chassis
-    // shake (its tones), mid-episode.
+    // Randomised, with latency (a history buffer), pushes, a chassis
+    // shake and a surge (their tones), mid-episode.
     let o = Overrides::from([
         ("episode_seconds".to_owned(), Value::Number(20.0)),
         ("randomize_friction".to_owned(), Value::Number(0.2)),
         ("shake_pitch_torque".to_owned(), Value::Number(1.0)),
         ("randomize_shake_pitch_torque".to_owned(), Value::Number(0.5)),
+        ("surge_force".to_owned(), Value::Number(4.0)),
+        ("randomize_surge_force".to_owned(), Value::Number(2.0)),
         ("latency".to_owned(), Value::Number(0.01)),
         ("imu_noise".to_owned(), Value::Number(0.01)),
         ("speed_observation_tau".to_owned(), Value::Number(0.2)),

@@ -215,11 +215,12 @@ class MirrorEnv:
     def __init__(self, config: dict | None = None, **reference_overrides):
         self.c = resolve(config)
         c = self.c
-        shaken = [k for k in ("shake_roll_torque", "shake_pitch_torque") if float(c.get(k, 0.0)) > 0.0]
+        shaken = [k for k in ("shake_roll_torque", "shake_pitch_torque", "surge_force") if float(c.get(k, 0.0)) > 0.0]
         if shaken:
-            # A training disturbance (a torque on the chassis this mirror does
-            # not apply): run the policy without it, as transfer.nominal does.
-            raise ValueError(f"{', '.join(shaken)} > 0: the chassis shake is a training disturbance the mirror does not apply; drop it from the config")
+            # A training disturbance (a torque or force on the chassis this
+            # mirror does not apply): run the policy without it, as
+            # transfer.nominal does.
+            raise ValueError(f"{', '.join(shaken)} > 0: the chassis shake and surge are training disturbances the mirror does not apply; drop them from the config")
         self.ctl = Controller(c)
         self.v_max = c["v_max"]
         self.sigma = c["sigma_ratio"] * c["v_max"]

@@ -104,22 +104,30 @@ def test_the_mirror_runs_mlp_policy_files_as_pmtg_ars_does():
     assert mirror.make_policy(linear)(np.array([3.0, 0.2]), low, high).tolist() == [1.0, 2.0]
 
 
-def test_the_mirror_refuses_the_chassis_shake_and_transfer_drops_it(tmp_path):
-    """The shake is a training disturbance the mirror does not apply: asked
-    for, it is refused by name; a policy trained with it randomised runs on
-    the nominal config (shake 0) in both simulators."""
+def test_the_mirror_refuses_the_chassis_shake_and_surge_and_transfer_drops_them(tmp_path):
+    """The shake and the surge are training disturbances the mirror does not
+    apply: asked for, each is refused by name; a policy trained with them
+    randomised runs on the nominal config (both 0) in both simulators."""
     import json
 
     from pmtg_reference import transfer
 
     with pytest.raises(ValueError, match="shake_pitch_torque"):
         mirror.MirrorEnv({"shake_pitch_torque": 2.5})
-    mirror.MirrorEnv({"shake_pitch_torque": 0.0})
+    with pytest.raises(ValueError, match="surge_force"):
+        mirror.MirrorEnv({"surge_force": 6.0})
+    mirror.MirrorEnv({"shake_pitch_torque": 0.0, "surge_force": 0.0})
     src = suite.REPO / "docs/fidelity/session12/walk-shake-seed1.best-policy.json"
     p = json.loads(src.read_text())
     assert p["config"]["randomize_shake_pitch_torque"] > 0
     out = json.loads(transfer.nominal(src, tmp_path).read_text())["config"]
     assert not any(k.startswith(("shake_", "randomize_shake_")) for k in out)
+    p["config"].update(surge_force=5.0, randomize_surge_force=5.0)
+    (tmp_path / "surged").mkdir()
+    surged = tmp_path / "surged" / src.name
+    surged.write_text(json.dumps(p))
+    out = json.loads(transfer.nominal(surged, tmp_path).read_text())["config"]
+    assert not any(k.startswith(("shake_", "randomize_shake_", "surge_", "randomize_surge_")) for k in out)
 
 
 def test_the_suites_set_changes_this_projects_side_only(monkeypatch):

@@ -57,7 +57,7 @@ use super::info::{self, Moment, StepRecord};
 use super::leg;
 use super::robot::{RenderParts, Robot, RobotConfig};
 use super::settings::Settings;
-use super::task::{Push, Tone, push_at, sample_shake, shake_at};
+use super::task::{Push, SURGE_AXIS, Tone, push_at, sample_shake, shake_at, surge_at};
 
 pub use super::info::INFO_KEYS;
 pub use super::randomize::{RANDOMIZABLE, RandomKey, Randomized, randomization, randomize_overrides};
@@ -87,7 +87,8 @@ pub const SPEED_LIMIT: f32 = 5.0;
 struct EpisodeParams {
     latency: f64,
     imu_noise: f64,
-    shake_torque: [f64; 2],
+    /// Roll and pitch shake torque RMS (N m), surge force RMS (N).
+    shake: [f64; 3],
 }
 
 /// One Minitaur.
@@ -98,7 +99,7 @@ pub struct Minitaur {
     layer: PmtgLayer<LegTg>,
     robot: Robot,
     pushes: Vec<Push>,
-    /// This episode's chassis shake tones (none unless `shake_torque` > 0).
+    /// This episode's chassis shake and surge tones (none unless `shake` has an RMS > 0).
     shake: Vec<Tone>,
     /// This episode's latency, IMU noise and shake (randomised or the config's).
     ep: EpisodeParams,
@@ -133,7 +134,7 @@ impl Minitaur {
     pub fn new(c: &Config) -> Result<Self, EnvError> {
         let Plan { s, layer, spec, max_steps } = Self::plan(c)?;
         let obs_dim = spec.observation.dim();
-        let ep = EpisodeParams { latency: s.latency, imu_noise: s.imu_noise, shake_torque: s.shake_torque };
+        let ep = EpisodeParams { latency: s.latency, imu_noise: s.imu_noise, shake: s.shake };
         let v_max_bound = s.task.v_max;
         Ok(Self {
             spec,
@@ -295,8 +296,7 @@ impl Minitaur {
     /// [`Settings::randomize`] order).
     fn episode_settings(&self, drawn: &[f64]) -> (RobotConfig, EpisodeParams) {
         let mut robot = self.s.robot;
-        let mut ep =
-            EpisodeParams { latency: self.s.latency, imu_noise: self.s.imu_noise, shake_torque: self.s.shake_torque };
+        let mut ep = EpisodeParams { latency: self.s.latency, imu_noise: self.s.imu_noise, shake: self.s.shake };
         for (r, &v) in self.s.randomize.iter().zip(drawn) {
             match r.key {
                 RandomKey::Friction => robot.friction = v,
@@ -306,8 +306,9 @@ impl Minitaur {
                 RandomKey::ImuNoise => ep.imu_noise = v,
                 RandomKey::GroundContactFrequency => robot.model.ground_contact_frequency = v,
                 RandomKey::SelfContactFrequency => robot.model.self_contact_frequency = v,
-                RandomKey::ShakeRollTorque => ep.shake_torque[0] = v,
-                RandomKey::ShakePitchTorque => ep.shake_torque[1] = v,
+                RandomKey::ShakeRollTorque => ep.shake[0] = v,
+                RandomKey::ShakePitchTorque => ep.shake[1] = v,
+                RandomKey::SurgeForce => ep.shake[SURGE_AXIS] = v,
             }
         }
         (robot, ep)
@@ -403,7 +404,7 @@ impl Env for Minitaur {
         }
         self.record_imu();
         self.s.task.sample_pushes(rng, &mut self.pushes);
-        sample_shake(rng, self.ep.shake_torque, &mut self.shake);
+        sample_shake(rng, self.ep.shake, &mut self.shake);
         self.observe(rng, obs);
         info.iter_mut().for_each(|v| *v = 0.0);
         self.write_info(info, &StepRecord::default());
@@ -434,10 +435,15 @@ impl Env for Minitaur {
         for k in 0..self.s.substeps {
             let t = self.time + k as f64 * self.s.robot.physics_dt;
             push = push_at(&self.pushes, t);
+            let mut force = push;
             if !self.shake.is_empty() {
-                self.robot.apply_chassis_torque(shake_at(&self.shake, self.ep.shake_torque, t));
+                self.robot.apply_chassis_torque(shake_at(&self.shake, self.ep.shake, t));
+                if self.ep.shake[SURGE_AXIS] > 0.0 {
+                    // A training disturbance, not a push: info's push stays the pushes'.
+                    force[0] += surge_at(&self.shake, self.ep.shake, t)[0];
+                }
             }
-            self.robot.step(&targets, None, push);
+            self.robot.step(&targets, None, force);
             self.record_imu();
         }
         self.time += self.s.control_dt;
@@ -536,7 +542,7 @@ impl Env for Minitaur {
             })
             .collect::<Result<Vec<_>, EnvError>>()?;
         let n = r.u64()?;
-        let tones = ep.shake_torque.iter().filter(|&&a| a > 0.0).count() as u64 * super::task::SHAKE_TONES as u64;
+        let tones = ep.shake.iter().filter(|&&a| a > 0.0).count() as u64 * super::task::SHAKE_TONES as u64;
         if n != tones {
             return Err(bad(format!("{n} shake tones where this episode has {tones}")));
         }
@@ -544,8 +550,9 @@ impl Env for Minitaur {
             .map(|_| {
                 let v = r.f64s_exact(3, "shake tone")?;
                 let axis = match v[0] {
-                    0.0 if ep.shake_torque[0] > 0.0 => 0,
-                    1.0 if ep.shake_torque[1] > 0.0 => 1,
+                    0.0 if ep.shake[0] > 0.0 => 0,
+                    1.0 if ep.shake[1] > 0.0 => 1,
+                    2.0 if ep.shake[SURGE_AXIS] > 0.0 => SURGE_AXIS,
                     _ => return Err(bad("a shake tone's axis is not one this episode shakes")),
                 };
                 if !(v[1].is_finite() && v[2].is_finite()) {
@@ -773,6 +780,43 @@ mod randomization_tests {
         assert!(rms(&a, 1) > 1.2 * rms(&still, 1), "pitch rms {} against {} unshaken", rms(&a, 1), rms(&still, 1));
         // Shake 0 draws no tones: the episode is the unshaken one, bit for bit.
         assert_eq!(off(&mut make(&[("shake_pitch_torque", 0.0)]).unwrap()), still);
+    }
+
+    /// Info's `forward_speed` and `push_force` of `steps` zero-action control steps.
+    fn speeds(env: &mut Minitaur, seed: u64, steps: usize) -> Vec<[f32; 2]> {
+        let keys = &env.spec().info_keys;
+        let (v, px) = (
+            keys.iter().position(|k| k == "forward_speed").unwrap(),
+            keys.iter().position(|k| k == "push_force").unwrap(),
+        );
+        let mut obs = vec![0.0; env.spec().observation.dim()];
+        let mut info = vec![0.0; keys.len()];
+        let mut rng = Rng::new(seed);
+        env.reset(&mut rng, &mut obs, &mut info);
+        let action = vec![0.0; env.spec().action.dim()];
+        (0..steps)
+            .map(|_| {
+                env.step(&action, &mut rng, &mut obs, &mut info);
+                [info[v], info[px]]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_surge_moves_the_forward_speed_is_not_a_push_and_a_seed_fixes_it() {
+        let run = |env: &mut Minitaur| speeds(env, 3, 400);
+        let still = run(&mut make(&[]).unwrap());
+        let mut surged = make(&[("surge_force", 20.0)]).unwrap();
+        let a = run(&mut surged);
+        assert_eq!(a, run(&mut surged), "the same seed gives the same surge");
+        assert_ne!(a, speeds(&mut surged, 4, 400), "another seed, other tones");
+        assert!(rms(&a, 0) > 1.2 * rms(&still, 0), "speed rms {} against {} without", rms(&a, 0), rms(&still, 0));
+        // Drawn after the pushes, the surge leaves their schedule alone, and
+        // info's push is the pushes' force only.
+        assert!(a.iter().zip(&still).all(|(a, b)| a[1] == b[1]), "the surge is not reported as a push");
+        assert!(still.iter().any(|r| r[1] != 0.0), "a push happens in these steps");
+        // Surge 0 draws no tones: the episode is the surge-free one, bit for bit.
+        assert_eq!(run(&mut make(&[("surge_force", 0.0)]).unwrap()), still);
     }
 
     #[test]

@@ -13,7 +13,7 @@ pub(crate) const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisat
 
 /// The keys that may be randomised per episode, in the order their values
 /// are drawn from the episode's random stream.
-pub const RANDOMIZABLE: [&str; 9] = [
+pub const RANDOMIZABLE: [&str; 10] = [
     "friction",
     "mass_scale",
     "motor_strength",
@@ -23,6 +23,7 @@ pub const RANDOMIZABLE: [&str; 9] = [
     "self_contact_frequency",
     "shake_roll_torque",
     "shake_pitch_torque",
+    "surge_force",
 ];
 
 /// A key that may be randomised per episode, in [`RANDOMIZABLE`] order.
@@ -46,11 +47,13 @@ pub enum RandomKey {
     ShakeRollTorque,
     /// `shake_pitch_torque`.
     ShakePitchTorque,
+    /// `surge_force`.
+    SurgeForce,
 }
 
 impl RandomKey {
     /// Every randomizable key, in draw order.
-    pub const ALL: [RandomKey; 9] = [
+    pub const ALL: [RandomKey; 10] = [
         RandomKey::Friction,
         RandomKey::MassScale,
         RandomKey::MotorStrength,
@@ -60,6 +63,7 @@ impl RandomKey {
         RandomKey::SelfContactFrequency,
         RandomKey::ShakeRollTorque,
         RandomKey::ShakePitchTorque,
+        RandomKey::SurgeForce,
     ];
 
     /// The config key's name.

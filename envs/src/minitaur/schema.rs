@@ -182,6 +182,14 @@ impl MinitaurKind {
                     )
                     .per_episode(),
                     K::number(
+                        "surge_force",
+                        "RMS (N) of a random fore-aft force on the chassis along world x, a sum of three tones of seeded random frequency (0.6-1.6 Hz) and phase: a training disturbance for the ~1 Hz surge the reference shows at its 2 ms step and this model does not (docs/fidelity.md, sessions 15 and 20); 0: none",
+                        0.0,
+                        0.0,
+                        50.0,
+                    )
+                    .per_episode(),
+                    K::number(
                         "speed_observation_tau",
                         "observe the forward speed: > 0 appends measured_speed, the control step's world-x speed (the reward's v) through a first-order low-pass of this time constant (s), as a motion-capture or odometry estimate would give it; 0: not observed (the paper's 4-D IMU observation)",
                         0.0,
@@ -266,6 +274,7 @@ impl MinitaurKind {
                     K::number("randomize_self_contact_frequency", RANDOMIZE_DOC, 0.0, 0.0, 9999.0),
                     K::number("randomize_shake_roll_torque", RANDOMIZE_DOC, 0.0, 0.0, 20.0),
                     K::number("randomize_shake_pitch_torque", RANDOMIZE_DOC, 0.0, 0.0, 20.0),
+                    K::number("randomize_surge_force", RANDOMIZE_DOC, 0.0, 0.0, 50.0),
                     K::integer(
                         "debug_blowup_at_step",
                         "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",

@@ -32,8 +32,9 @@ pub(crate) struct Settings {
     pub imu_noise: f64,
     /// Observation latency (s) unless randomised.
     pub latency: f64,
-    /// Chassis shake RMS (N m) about roll and pitch unless randomised.
-    pub shake_torque: [f64; 2],
+    /// Chassis disturbance RMS unless randomised: the shake torque (N m)
+    /// about roll and pitch, and the surge force (N) along world x.
+    pub shake: [f64; 3],
     /// Time constant (s) of the observed forward speed's low-pass; 0: the
     /// speed is not observed.
     pub speed_tau: f64,
@@ -75,7 +76,7 @@ impl Settings {
             control_dt,
             imu_noise: c.number("imu_noise"),
             latency: c.number("latency"),
-            shake_torque: [c.number("shake_roll_torque"), c.number("shake_pitch_torque")],
+            shake: [c.number("shake_roll_torque"), c.number("shake_pitch_torque"), c.number("surge_force")],
             speed_tau: c.number("speed_observation_tau"),
             speed_integral_limit: c.number("speed_integral_limit"),
             fall_height: c.number("fall_height"),

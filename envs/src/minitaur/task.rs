@@ -136,13 +136,21 @@ impl Task {
 
 /// Frequency band (Hz) of the chassis shake's tones.
 pub const SHAKE_BAND: (f64, f64) = (1.5, 8.0);
-/// Tones per axis of the chassis shake.
+/// Frequency band (Hz) of the fore-aft surge's tones: about the 1 Hz the
+/// reference's chassis surges at in its shipped 2 ms step (docs/fidelity.md,
+/// session 15: spectral peaks at 0.9-1.2 Hz).
+pub const SURGE_BAND: (f64, f64) = (0.6, 1.6);
+/// Tones per axis of the chassis shake (and of the surge).
 pub const SHAKE_TONES: usize = 3;
+/// [`Tone::axis`] of the surge: a world-x force, not a torque.
+pub const SURGE_AXIS: usize = 2;
 
-/// One tone of the chassis shake: a unit sinusoid about one chassis axis.
+/// One tone of the chassis shake: a unit sinusoid about one chassis axis,
+/// or along world x for the surge.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tone {
-    /// 0: roll (chassis x), 1: pitch (chassis y).
+    /// 0: roll torque (chassis x), 1: pitch torque (chassis y), 2
+    /// ([`SURGE_AXIS`]): surge force (world x).
     pub axis: usize,
     /// Frequency (Hz).
     pub frequency: f64,
@@ -151,29 +159,44 @@ pub struct Tone {
 }
 
 /// This episode's shake tones into `out` (cleared first): [`SHAKE_TONES`]
-/// per shaken axis (`rms` > 0; roll, then pitch), two draws each
-/// (frequency in [`SHAKE_BAND`], phase), so an unshaken episode draws nothing.
-pub fn sample_shake(rng: &mut Rng, rms: [f64; 2], out: &mut Vec<Tone>) {
+/// per disturbed axis (`rms` > 0; roll torque, pitch torque, then the
+/// surge force), two draws each (frequency in [`SHAKE_BAND`], or
+/// [`SURGE_BAND`] for the surge, then phase), so an undisturbed episode
+/// draws nothing and a surge-free one draws what it drew before the surge
+/// existed.
+pub fn sample_shake(rng: &mut Rng, rms: [f64; 3], out: &mut Vec<Tone>) {
     out.clear();
-    for axis in (0..2).filter(|&a| rms[a] > 0.0) {
+    for axis in (0..3).filter(|&a| rms[a] > 0.0) {
+        let band = if axis == SURGE_AXIS { SURGE_BAND } else { SHAKE_BAND };
         for _ in 0..SHAKE_TONES {
-            let frequency = rng.range(SHAKE_BAND.0, SHAKE_BAND.1);
+            let frequency = rng.range(band.0, band.1);
             let phase = rng.range(0.0, TAU);
             out.push(Tone { axis, frequency, phase });
         }
     }
 }
 
-/// The shake torque (N m, chassis frame) at time `t`: each axis' tones
-/// summed and scaled so that the axis' RMS is its `rms`.
-pub fn shake_at(tones: &[Tone], rms: [f64; 2], t: f64) -> [f64; 3] {
-    let mut tau = [0.0; 3];
+/// One axis' tones at time `t`, scaled so that the axis' RMS is `rms`.
+fn tones_at(tones: &[Tone], axis: usize, rms: f64, t: f64) -> f64 {
     // A sum of n unit sinusoids of distinct frequencies has RMS sqrt(n / 2).
     let unit = (2.0 / SHAKE_TONES as f64).sqrt();
-    for tone in tones {
-        tau[tone.axis] += rms[tone.axis] * unit * (TAU * tone.frequency * t + tone.phase).sin();
-    }
-    tau
+    tones
+        .iter()
+        .filter(|tone| tone.axis == axis)
+        .map(|tone| rms * unit * (TAU * tone.frequency * t + tone.phase).sin())
+        .sum()
+}
+
+/// The shake torque (N m, chassis frame) at time `t`: the roll and pitch
+/// tones summed and scaled so that each axis' RMS is its `rms`.
+pub fn shake_at(tones: &[Tone], rms: [f64; 3], t: f64) -> [f64; 3] {
+    [tones_at(tones, 0, rms[0], t), tones_at(tones, 1, rms[1], t), 0.0]
+}
+
+/// The surge force (N, world frame: along x only) at time `t`, of RMS
+/// `rms[SURGE_AXIS]`.
+pub fn surge_at(tones: &[Tone], rms: [f64; 3], t: f64) -> [f64; 3] {
+    [tones_at(tones, SURGE_AXIS, rms[SURGE_AXIS], t), 0.0, 0.0]
 }
 
 /// The sum of the pushes acting at time `t`.
@@ -195,21 +218,49 @@ mod tests {
     fn the_shake_has_its_rms_on_its_axes_and_draws_nothing_when_off() {
         let mut tones = Vec::new();
         let mut rng = Rng::new(9);
-        sample_shake(&mut rng, [0.0, 0.0], &mut tones);
+        sample_shake(&mut rng, [0.0, 0.0, 0.0], &mut tones);
         assert!(tones.is_empty());
         assert_eq!(rng.next_u64(), Rng::new(9).next_u64(), "no shake, no draws");
-        sample_shake(&mut rng, [0.0, 2.0], &mut tones);
+        sample_shake(&mut rng, [0.0, 2.0, 0.0], &mut tones);
         assert_eq!(tones.len(), SHAKE_TONES);
         assert!(tones.iter().all(|t| t.axis == 1 && (SHAKE_BAND.0..=SHAKE_BAND.1).contains(&t.frequency)));
         let n = 200_000;
         let (mut sq, mut other) = (0.0, 0.0f64);
         for k in 0..n {
-            let tau = shake_at(&tones, [0.0, 2.0], k as f64 * 0.002);
+            let tau = shake_at(&tones, [0.0, 2.0, 0.0], k as f64 * 0.002);
             sq += tau[1] * tau[1];
             other = other.max(tau[0].abs()).max(tau[2].abs());
         }
         let rms = (sq / f64::from(n)).sqrt();
         assert!((rms - 2.0).abs() < 0.1, "rms {rms}");
         assert_eq!(other, 0.0);
+    }
+
+    #[test]
+    fn the_surge_is_a_world_x_force_of_its_rms_in_its_band_and_leaves_the_shake_draws_alone() {
+        let (mut shake_only, mut both) = (Vec::new(), Vec::new());
+        let (mut a, mut b) = (Rng::new(4), Rng::new(4));
+        sample_shake(&mut a, [1.0, 2.0, 0.0], &mut shake_only);
+        sample_shake(&mut b, [1.0, 2.0, 5.0], &mut both);
+        assert_eq!(both[..2 * SHAKE_TONES], shake_only[..], "the roll and pitch tones are drawn first, as before");
+        let surge = &both[2 * SHAKE_TONES..];
+        assert_eq!(surge.len(), SHAKE_TONES);
+        assert!(surge.iter().all(|t| t.axis == SURGE_AXIS && (SURGE_BAND.0..=SURGE_BAND.1).contains(&t.frequency)));
+        let n = 400_000;
+        let mut sq = 0.0;
+        for k in 0..n {
+            let t = k as f64 * 0.002;
+            let f = surge_at(&both, [1.0, 2.0, 5.0], t);
+            sq += f[0] * f[0];
+            assert_eq!((f[1], f[2]), (0.0, 0.0));
+            assert_eq!(
+                shake_at(&both, [1.0, 2.0, 5.0], t),
+                shake_at(&shake_only, [1.0, 2.0, 0.0], t),
+                "the surge adds no torque"
+            );
+        }
+        let rms = (sq / f64::from(n)).sqrt();
+        assert!((rms - 5.0).abs() < 0.3, "rms {rms}");
+        assert_eq!(surge_at(&shake_only, [1.0, 2.0, 0.0], 1.0), [0.0; 3]);
     }
 }
