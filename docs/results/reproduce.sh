@@ -68,6 +68,10 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   $A train --seed 1 "${FAST[@]}" "${PI[@]}" --config residual_limit=0.1 --out runs/fast-pi-res01-seed1
   for s in 4 5 6; do $A train --seed $s "${PI[@]}" --config sigma_ratio=0.25 --out runs/walk-sharp-seed$s; done
   $A train --seed 2 "${FAST[@]}" "${PI[@]}" --out runs/fast-pi-seed2
+  # Session 20: attempt 13, attempt 11's recipe (the fast walk: attempt 10's on seed 2) trained under a seeded
+  # ~1 Hz fore-aft surge of the reference's size (surge_force; docs/fidelity.md, session 20).
+  for s in 1 2 3; do $A train --seed $s "${PI[@]}" --config sigma_ratio=0.25 --randomize surge_force=0:14 --out runs/walk-sharp-surge-seed$s; done
+  $A train --seed 2 "${FAST[@]}" "${PI[@]}" --randomize surge_force=0:14 --out runs/fast-pi-surge-seed2
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
