@@ -749,8 +749,14 @@ mod randomization_tests {
         }
     }
 
-    /// Roll and pitch (observation 0, 1) of `steps` zero-action control steps.
-    fn tilt(env: &mut Minitaur, seed: u64, steps: usize) -> Vec<[f32; 2]> {
+    /// Two figures of each of `steps` zero-action control steps from a reset
+    /// with `seed`, picked from the observation and the info row.
+    fn zero_action_rows(
+        env: &mut Minitaur,
+        seed: u64,
+        steps: usize,
+        pick: impl Fn(&[f32], &[f32]) -> [f32; 2],
+    ) -> Vec<[f32; 2]> {
         let mut obs = vec![0.0; env.spec().observation.dim()];
         let mut info = vec![0.0; env.spec().info_keys.len()];
         let mut rng = Rng::new(seed);
@@ -759,9 +765,14 @@ mod randomization_tests {
         (0..steps)
             .map(|_| {
                 env.step(&action, &mut rng, &mut obs, &mut info);
-                [obs[0], obs[1]]
+                pick(&obs, &info)
             })
             .collect()
+    }
+
+    /// Roll and pitch (observation 0, 1) of `steps` zero-action control steps.
+    fn tilt(env: &mut Minitaur, seed: u64, steps: usize) -> Vec<[f32; 2]> {
+        zero_action_rows(env, seed, steps, |obs, _| [obs[0], obs[1]])
     }
 
     fn rms(v: &[[f32; 2]], axis: usize) -> f64 {
@@ -785,21 +796,9 @@ mod randomization_tests {
     /// Info's `forward_speed` and `push_force` of `steps` zero-action control steps.
     fn speeds(env: &mut Minitaur, seed: u64, steps: usize) -> Vec<[f32; 2]> {
         let keys = &env.spec().info_keys;
-        let (v, px) = (
-            keys.iter().position(|k| k == "forward_speed").unwrap(),
-            keys.iter().position(|k| k == "push_force").unwrap(),
-        );
-        let mut obs = vec![0.0; env.spec().observation.dim()];
-        let mut info = vec![0.0; keys.len()];
-        let mut rng = Rng::new(seed);
-        env.reset(&mut rng, &mut obs, &mut info);
-        let action = vec![0.0; env.spec().action.dim()];
-        (0..steps)
-            .map(|_| {
-                env.step(&action, &mut rng, &mut obs, &mut info);
-                [info[v], info[px]]
-            })
-            .collect()
+        let at = |name: &str| keys.iter().position(|k| k == name).unwrap();
+        let (v, push) = (at("forward_speed"), at("push_force"));
+        zero_action_rows(env, seed, steps, |_, info| [info[v], info[push]])
     }
 
     #[test]

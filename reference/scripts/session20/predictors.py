@@ -35,6 +35,7 @@ def main():
     ap.add_argument("tables", nargs="+", type=Path)
     ap.add_argument("--condition", action="append", required=True, help="KEY=VALUE[,KEY=VALUE...] (repeatable)")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--json", type=Path, default=None, help="also write every episode's result here")
     a = ap.parse_args()
     rows = {}
     for t in a.tables:
@@ -51,10 +52,12 @@ def main():
                 for seed in r["seeds"]:
                     jobs.append((i, c, policy, seed, kvs))
         with ThreadPoolExecutor(a.jobs) as ex:
-            out = list(ex.map(lambda j: (j[0], j[1], transfer.here(j[2], j[3], j[4])), jobs))
+            out = list(ex.map(lambda j: (j[0], j[1], j[3], transfer.here(j[2], j[3], j[4])), jobs))
+    if a.json:
+        a.json.write_text(json.dumps([{"path": rows[i]["path"], "condition": a.condition[c], "seed": seed, **res} for i, c, seed, res in out], indent=1))
     err = np.zeros((len(rows), len(conds)))
     falls = np.zeros((len(rows), len(conds)), dtype=int)
-    for i, c, res in out:
+    for i, c, _, res in out:
         err[i, c] += res["speed_error"] / len(rows[i]["seeds"])
         falls[i, c] += int(res["fell"])
     here = [float(np.mean([x["speed_error"] for x in r["here"]])) for r in rows]
@@ -68,7 +71,8 @@ def main():
         print(f"| `{r['path']}`{mark} | {there[i]:.3f} | {here[i]:.3f} | {cells} |")
     print(f"\nOver {len(rows)} files; rank 1 = lowest error; the files meeting the bar there: {len(passes)}.\n")
     print("| condition | rank correlation with there | ranks of the files meeting the bar there |\n|---|---|---|")
-    for name, col in [("nominal (here)", here)] + [(a.condition[c], list(err[:, c])) for c in range(len(conds))]:
+    combined = [("the conditions' mean", list(err.mean(axis=1))), ("the conditions' worst", list(err.max(axis=1)))]
+    for name, col in [("nominal (here)", here)] + [(a.condition[c], list(err[:, c])) for c in range(len(conds))] + combined:
         rk = rank(np.array(col)) + 1
         print(f"| {name} | {spearman(col, there):.2f} | {', '.join(str(int(rk[i])) for i in passes)} |", flush=True)
 
