@@ -36,6 +36,7 @@ def main():
     ap.add_argument("--condition", action="append", required=True, help="KEY=VALUE[,KEY=VALUE...] (repeatable)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--json", type=Path, default=None, help="also write every episode's result here")
+    ap.add_argument("--seeds", default=None, help="episode seeds under the conditions (default: the tables')")
     a = ap.parse_args()
     rows = {}
     for t in a.tables:
@@ -48,8 +49,9 @@ def main():
         jobs = []
         for i, r in enumerate(rows):
             policy = transfer.nominal(REPO / r["path"], Path(d))
+            seeds = [int(x) for x in a.seeds.split(",")] if a.seeds else r["seeds"]
             for c, kvs in enumerate(conds):
-                for seed in r["seeds"]:
+                for seed in seeds:
                     jobs.append((i, c, policy, seed, kvs))
         with ThreadPoolExecutor(a.jobs) as ex:
             out = list(ex.map(lambda j: (j[0], j[1], j[3], transfer.here(j[2], j[3], j[4])), jobs))
@@ -58,7 +60,7 @@ def main():
     err = np.zeros((len(rows), len(conds)))
     falls = np.zeros((len(rows), len(conds)), dtype=int)
     for i, c, _, res in out:
-        err[i, c] += res["speed_error"] / len(rows[i]["seeds"])
+        err[i, c] += res["speed_error"] / (len(a.seeds.split(",")) if a.seeds else len(rows[i]["seeds"]))
         falls[i, c] += int(res["fell"])
     here = [float(np.mean([x["speed_error"] for x in r["here"]])) for r in rows]
     there = [float(np.mean([x["speed_error"] for x in r["there"]])) for r in rows]
