@@ -780,17 +780,36 @@ mod randomization_tests {
         (v.iter().map(|r| (f64::from(r[axis]) - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
     }
 
+    /// A disturbance `key` = `value` against none, in the rows `rows` gives
+    /// (seed, steps): the same seed gives the same rows, another seed other
+    /// ones; column `axis` moves 1.2 times as much; `key` = 0 draws nothing,
+    /// so it is the undisturbed episode bit for bit. Returns the disturbed
+    /// rows and the undisturbed ones, seed 3.
+    fn check_disturbance(
+        key: &str,
+        value: f64,
+        axis: usize,
+        rows: impl Fn(&mut Minitaur, u64) -> Vec<[f32; 2]>,
+    ) -> (Vec<[f32; 2]>, Vec<[f32; 2]>) {
+        let still = rows(&mut make(&[]).unwrap(), 3);
+        let mut env = make(&[(key, value)]).unwrap();
+        let a = rows(&mut env, 3);
+        assert_eq!(a, rows(&mut env, 3), "{key}: the same seed gives the same tones");
+        assert_ne!(a, rows(&mut env, 4), "{key}: another seed, other tones");
+        assert!(
+            rms(&a, axis) > 1.2 * rms(&still, axis),
+            "{key}: rms {} against {} without",
+            rms(&a, axis),
+            rms(&still, axis)
+        );
+        assert_eq!(rows(&mut make(&[(key, 0.0)]).unwrap(), 3), still, "{key} = 0 is the undisturbed episode");
+        (a, still)
+    }
+
     #[test]
     fn the_chassis_shake_moves_the_body_on_its_axis_and_a_seed_fixes_it() {
-        let off = |env: &mut Minitaur| tilt(env, 3, 300);
-        let still = off(&mut make(&[]).unwrap());
-        let mut shaken = make(&[("shake_pitch_torque", 8.0)]).unwrap();
-        let a = off(&mut shaken);
-        assert_eq!(a, off(&mut shaken), "the same seed gives the same shake");
-        assert_ne!(a, tilt(&mut shaken, 4, 300), "another seed, other tones");
-        assert!(rms(&a, 1) > 1.2 * rms(&still, 1), "pitch rms {} against {} unshaken", rms(&a, 1), rms(&still, 1));
-        // Shake 0 draws no tones: the episode is the unshaken one, bit for bit.
-        assert_eq!(off(&mut make(&[("shake_pitch_torque", 0.0)]).unwrap()), still);
+        // Column 1: pitch.
+        check_disturbance("shake_pitch_torque", 8.0, 1, |env, seed| tilt(env, seed, 300));
     }
 
     /// Info's `forward_speed` and `push_force` of `steps` zero-action control steps.
@@ -803,19 +822,12 @@ mod randomization_tests {
 
     #[test]
     fn the_surge_moves_the_forward_speed_is_not_a_push_and_a_seed_fixes_it() {
-        let run = |env: &mut Minitaur| speeds(env, 3, 400);
-        let still = run(&mut make(&[]).unwrap());
-        let mut surged = make(&[("surge_force", 20.0)]).unwrap();
-        let a = run(&mut surged);
-        assert_eq!(a, run(&mut surged), "the same seed gives the same surge");
-        assert_ne!(a, speeds(&mut surged, 4, 400), "another seed, other tones");
-        assert!(rms(&a, 0) > 1.2 * rms(&still, 0), "speed rms {} against {} without", rms(&a, 0), rms(&still, 0));
+        // Column 0: the forward speed.
+        let (a, still) = check_disturbance("surge_force", 20.0, 0, |env, seed| speeds(env, seed, 400));
         // Drawn after the pushes, the surge leaves their schedule alone, and
         // info's push is the pushes' force only.
         assert!(a.iter().zip(&still).all(|(a, b)| a[1] == b[1]), "the surge is not reported as a push");
         assert!(still.iter().any(|r| r[1] != 0.0), "a push happens in these steps");
-        // Surge 0 draws no tones: the episode is the surge-free one, bit for bit.
-        assert_eq!(run(&mut make(&[("surge_force", 0.0)]).unwrap()), still);
     }
 
     #[test]
