@@ -180,11 +180,12 @@ pub fn sample_shake(rng: &mut Rng, rms: [f64; 3], out: &mut Vec<Tone>) {
 fn tones_at(tones: &[Tone], axis: usize, rms: f64, t: f64) -> f64 {
     // A sum of n unit sinusoids of distinct frequencies has RMS sqrt(n / 2).
     let unit = (2.0 / SHAKE_TONES as f64).sqrt();
+    // Accumulated from +0.0 in tone order, exactly as the shake was summed
+    // before the surge existed, so a shake-only episode keeps its bits.
     tones
         .iter()
         .filter(|tone| tone.axis == axis)
-        .map(|tone| rms * unit * (TAU * tone.frequency * t + tone.phase).sin())
-        .sum()
+        .fold(0.0, |acc, tone| acc + rms * unit * (TAU * tone.frequency * t + tone.phase).sin())
 }
 
 /// The shake torque (N m, chassis frame) at time `t`: the roll and pitch

@@ -45,13 +45,14 @@ def main():
                 rows.setdefault(r["path"], r)
     rows = list(rows.values())
     conds = [c.split(",") for c in a.condition]
+    # The episode seeds of each file under the conditions.
+    seeds = [[int(x) for x in a.seeds.split(",")] if a.seeds else r["seeds"] for r in rows]
     with tempfile.TemporaryDirectory() as d:
         jobs = []
         for i, r in enumerate(rows):
             policy = transfer.nominal(REPO / r["path"], Path(d))
-            seeds = [int(x) for x in a.seeds.split(",")] if a.seeds else r["seeds"]
             for c, kvs in enumerate(conds):
-                for seed in seeds:
+                for seed in seeds[i]:
                     jobs.append((i, c, policy, seed, kvs))
         with ThreadPoolExecutor(a.jobs) as ex:
             out = list(ex.map(lambda j: (j[0], j[1], j[3], transfer.here(j[2], j[3], j[4])), jobs))
@@ -60,7 +61,7 @@ def main():
     err = np.zeros((len(rows), len(conds)))
     falls = np.zeros((len(rows), len(conds)), dtype=int)
     for i, c, _, res in out:
-        err[i, c] += res["speed_error"] / (len(a.seeds.split(",")) if a.seeds else len(rows[i]["seeds"]))
+        err[i, c] += res["speed_error"] / len(seeds[i])
         falls[i, c] += int(res["fell"])
     here = [float(np.mean([x["speed_error"] for x in r["here"]])) for r in rows]
     there = [float(np.mean([x["speed_error"] for x in r["there"]])) for r in rows]

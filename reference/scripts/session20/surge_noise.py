@@ -1,4 +1,4 @@
-# Session 20 calibration (docs/fidelity.md, session 20): cd reference && PYTHONPATH=. PMTG_ARS_BIN=../target/release/pmtg-ars ../.venv-ref/bin/python scripts/session20/surge_noise.py walk,fast 0,5,7,10,14,20
+# Session 20 calibration (docs/fidelity.md, session 20): cd reference && PYTHONPATH=. PMTG_ARS_BIN=../target/release/pmtg-ars ../.venv-ref/bin/python scripts/session20/surge_noise.py walk,fast 0,5,7,10,14
 """Per-control-step forward speed noise of this project's open-loop TG replays (zero action, no pushes, 25 s)
 under a `surge_force` of each RMS, three episode seeds each: the figure session 15 compared with the reference's
 (walk TG 0.057 m/s here against 0.140 there, as shipped)."""
