@@ -401,3 +401,29 @@ fn the_self_contact_cost_takes_the_link_force_off_the_reward_and_leaves_the_phys
     }
     assert!(touched > 100 && taken > 1.0, "the walk hardly touched a rail ({touched} steps, {taken} reward)");
 }
+
+#[test]
+fn a_rail_clearance_lifts_the_inboard_upper_links_off_the_rails() {
+    // The reference's inner rail plates and inboard upper links are coplanar,
+    // so the walk rubs on them; a 2 mm gap leaves the walk almost rail-free
+    // (docs/fidelity.md, session 21), and an episode's drawn clearance is its own.
+    let mean_force = |pairs: &[(&str, Value)]| {
+        let mut r = Run::new(pairs, 0);
+        let mut sum = 0.0f64;
+        let steps = r.run(&walk_action(), 3.0, |r| sum += f64::from(r.get("self_contact_force"))).unwrap();
+        sum / steps as f64
+    };
+    let coplanar = mean_force(&[no_pushes()]);
+    let gap = mean_force(&[no_pushes(), ("rail_clearance", Value::Number(0.002))]);
+    eprintln!(
+        "mean link-link force over 3 s of the walk: {coplanar:.1} N coplanar, {gap:.1} N with a 2 mm rail clearance"
+    );
+    assert!(coplanar > 10.0, "the coplanar rails carry {coplanar:.1} N");
+    assert!(gap < 0.1 * coplanar, "a 2 mm gap still leaves {gap:.1} N of {coplanar:.1}");
+    let drawn = Run::new(
+        &[no_pushes(), ("rail_clearance", Value::Number(0.001)), ("randomize_rail_clearance", Value::Number(0.001))],
+        7,
+    );
+    let c = drawn.get("episode_rail_clearance");
+    assert!(c > 0.0 && c < 0.002 && c != 0.001, "episode_rail_clearance {c}");
+}

@@ -22,7 +22,7 @@ pub struct TrainArgs {
     pub config: Vec<String>,
     /// Minitaur domain randomisation, per episode from its seed:
     /// KEY=LOW:HIGH,... for friction, mass_scale, motor_strength, latency,
-    /// imu_noise, ground_contact_frequency, self_contact_frequency, shake_roll_torque, shake_pitch_torque, surge_force (e.g. friction=0.6:1.2,latency=0:0.02).
+    /// imu_noise, ground_contact_frequency, self_contact_frequency, shake_roll_torque, shake_pitch_torque, surge_force, rail_clearance (e.g. friction=0.6:1.2,latency=0:0.02).
     #[arg(long, value_name = "SPEC")]
     pub randomize: Option<String>,
     /// A TOML file with optional [hyper] (ARS settings) and [env] (config) tables;

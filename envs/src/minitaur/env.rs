@@ -309,6 +309,7 @@ impl Minitaur {
                 RandomKey::ShakeRollTorque => ep.shake[0] = v,
                 RandomKey::ShakePitchTorque => ep.shake[1] = v,
                 RandomKey::SurgeForce => ep.shake[SURGE_AXIS] = v,
+                RandomKey::RailClearance => robot.model.rail_clearance = v,
             }
         }
         (robot, ep)

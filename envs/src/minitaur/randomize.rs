@@ -13,7 +13,7 @@ pub(crate) const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisat
 
 /// The keys that may be randomised per episode, in the order their values
 /// are drawn from the episode's random stream.
-pub const RANDOMIZABLE: [&str; 10] = [
+pub const RANDOMIZABLE: [&str; 11] = [
     "friction",
     "mass_scale",
     "motor_strength",
@@ -24,6 +24,7 @@ pub const RANDOMIZABLE: [&str; 10] = [
     "shake_roll_torque",
     "shake_pitch_torque",
     "surge_force",
+    "rail_clearance",
 ];
 
 /// A key that may be randomised per episode, in [`RANDOMIZABLE`] order.
@@ -49,11 +50,13 @@ pub enum RandomKey {
     ShakePitchTorque,
     /// `surge_force`.
     SurgeForce,
+    /// `rail_clearance`.
+    RailClearance,
 }
 
 impl RandomKey {
     /// Every randomizable key, in draw order.
-    pub const ALL: [RandomKey; 10] = [
+    pub const ALL: [RandomKey; 11] = [
         RandomKey::Friction,
         RandomKey::MassScale,
         RandomKey::MotorStrength,
@@ -64,6 +67,7 @@ impl RandomKey {
         RandomKey::ShakeRollTorque,
         RandomKey::ShakePitchTorque,
         RandomKey::SurgeForce,
+        RandomKey::RailClearance,
     ];
 
     /// The config key's name.

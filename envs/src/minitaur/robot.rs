@@ -155,6 +155,14 @@ pub struct ModelOptions {
     /// contacts for anything that can close the gap in one step (rapier adds
     /// the approach velocity times dt) and removes those forces.
     pub contact_prediction_distance: f64,
+    /// A gap (m) between each side rail's inner plate and the inboard upper
+    /// links: the plates move inboard by this much. In the reference they
+    /// are coplanar (to 0.01 mm), and Bullet's rigid chains turn sub-mm
+    /// overlaps into intermittent 100-1,000 N impacts where rapier's
+    /// compliant joints give a steady rub (`docs/fidelity.md`); a gap makes
+    /// the rail meet a link only when the link swings toward it. 0: the
+    /// reference's geometry.
+    pub rail_clearance: f64,
     /// Sprung feet: each lower link's ground contact is a small "shoe" body
     /// on a prismatic joint along the link, held by a spring of this
     /// stiffness (N/m; rapier's force-based joint motor), as the reference's
@@ -183,6 +191,7 @@ impl ModelOptions {
         coulomb_friction: false,
         self_contact_frequency: 30.0,
         contact_prediction_distance: 0.02,
+        rail_clearance: 0.0,
         foot_spring_stiffness: 0.0,
         foot_spring_damping: 10.0,
     };
@@ -201,6 +210,7 @@ impl Default for ModelOptions {
             coulomb_friction: true,
             self_contact_frequency: 30.0,
             contact_prediction_distance: 0.002,
+            rail_clearance: 0.0,
             foot_spring_stiffness: 0.0,
             foot_spring_damping: 10.0,
         }
@@ -397,11 +407,13 @@ impl Robot {
             // The rails' plates, unrolled (the reference rolls rails and hip
             // axes alike by 5 degrees, so plate and upper link stay parallel
             // there, as here where neither is rolled).
-            for (y, z) in RAIL_PLATES {
+            // The inner plate (the first) moves inboard by the clearance.
+            let clearance = [model.rail_clearance as f32, 0.0];
+            for ((y, z), gap) in RAIL_PLATES.into_iter().zip(clearance) {
                 for side in [1.0f32, -1.0] {
                     chassis_boxes.push((
                         Vector::new(0.17, 0.005, 0.02),
-                        Vector::new(0.0, side * y, side * z),
+                        Vector::new(0.0, side * (y - gap), side * z),
                         rail_groups,
                     ));
                 }

@@ -146,6 +146,14 @@ impl MinitaurKind {
                         0.1,
                     ),
                     K::number(
+                        "rail_clearance",
+                        "a gap (m) between each side rail's inner plate and the inboard upper links (the plates moved inboard): the reference's are coplanar, and its rigid chains turn sub-mm overlaps into intermittent impacts where this model's joints give a steady rub (docs/fidelity.md, session 21); 0: the reference's geometry",
+                        0.0,
+                        0.0,
+                        0.005,
+                    )
+                    .per_episode(),
+                    K::number(
                         "ground_contact_damping_ratio",
                         "damping ratio of the soft foot-ground contact",
                         10.0,
@@ -275,6 +283,7 @@ impl MinitaurKind {
                     K::number("randomize_shake_roll_torque", RANDOMIZE_DOC, 0.0, 0.0, 20.0),
                     K::number("randomize_shake_pitch_torque", RANDOMIZE_DOC, 0.0, 0.0, 20.0),
                     K::number("randomize_surge_force", RANDOMIZE_DOC, 0.0, 0.0, 50.0),
+                    K::number("randomize_rail_clearance", RANDOMIZE_DOC, 0.0, 0.0, 0.005),
                     K::integer(
                         "debug_blowup_at_step",
                         "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",

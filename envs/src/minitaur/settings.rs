@@ -150,6 +150,7 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             coulomb_friction: c.choice("friction_model") == "coulomb",
             self_contact_frequency: c.number("self_contact_frequency"),
             contact_prediction_distance: c.number("contact_prediction_distance"),
+            rail_clearance: c.number("rail_clearance"),
             foot_spring_stiffness: c.number("foot_spring_stiffness"),
             foot_spring_damping: c.number("foot_spring_damping"),
         },
