@@ -72,6 +72,10 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # ~1 Hz fore-aft surge of the reference's size (surge_force; docs/fidelity.md, session 20).
   for s in 1 2 3; do $A train --seed $s "${PI[@]}" --config sigma_ratio=0.25 --randomize surge_force=0:14 --out runs/walk-sharp-surge-seed$s; done
   $A train --seed 2 "${FAST[@]}" "${PI[@]}" --randomize surge_force=0:14 --out runs/fast-pi-surge-seed2
+  # The rail contact randomised: a 0-2 mm gap between the rails and the inboard upper links (rail_clearance;
+  # docs/fidelity.md, session 21).
+  for s in 1 2 3; do $A train --seed $s "${PI[@]}" --config sigma_ratio=0.25 --randomize rail_clearance=0:0.002 --out runs/walk-sharp-rail-seed$s; done
+  $A train --seed 2 "${FAST[@]}" "${PI[@]}" --randomize rail_clearance=0:0.002 --out runs/fast-pi-rail-seed2
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
