@@ -427,3 +427,98 @@ fn a_rail_clearance_lifts_the_inboard_upper_links_off_the_rails() {
     let c = drawn.get("episode_rail_clearance");
     assert!(c > 0.0 && c < 0.002 && c != 0.001, "episode_rail_clearance {c}");
 }
+
+/// The walk's chassis-upper link contacts after each control step, with the
+/// touching hip's velocity relative to the chassis (rad/s), over `seconds`.
+fn rail_hip_velocities(pairs: &[(&str, Value)], seconds: f64) -> Vec<f64> {
+    use pmtg_envs::minitaur::env::Minitaur;
+    let kind = MinitaurKind::new();
+    let o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), v.clone())).collect();
+    let mut env = Minitaur::new(&kind.schema().resolve(&o).unwrap()).unwrap();
+    let mut rng = Rng::new(0);
+    let mut obs = vec![0.0; env.spec().observation.dim()];
+    let mut info = vec![0.0; env.spec().info_keys.len()];
+    env.reset(&mut rng, &mut obs, &mut info);
+    let names = robot::body_names();
+    let mut out = Vec::new();
+    for _ in 0..(seconds / 0.01).round() as usize {
+        env.step(&walk_action(), &mut rng, &mut obs, &mut info);
+        for (a, b, force, _, _) in env.robot().self_contacts() {
+            let upper = if a == "chassis" {
+                b
+            } else if b == "chassis" {
+                a
+            } else {
+                continue;
+            };
+            if force > 0.0 && upper.starts_with("upper_") {
+                let i = names.iter().position(|n| *n == upper).unwrap() - 1;
+                out.push(env.robot().motor_velocity(i));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn rail_stick_stops_a_hip_that_pushed_on_the_chassis() {
+    // rail_stick = 1 removes the whole relative hip velocity after a physics
+    // step with a chassis contact (docs/fidelity.md, session 22); without it
+    // the rubbing hips keep moving.
+    let rubbing = rail_hip_velocities(&[no_pushes()], 3.0);
+    let stuck = rail_hip_velocities(&[no_pushes(), ("rail_stick", Value::Number(1.0))], 3.0);
+    let fast = |v: &[f64]| v.iter().filter(|w| w.abs() > 0.5).count();
+    eprintln!(
+        "hips touching the chassis after a control step over 3 s of the walk: {} ({} above 0.5 rad/s) without, {} ({} above 0.5 rad/s) with rail_stick = 1",
+        rubbing.len(),
+        fast(&rubbing),
+        stuck.len(),
+        fast(&stuck)
+    );
+    assert!(rubbing.len() > 50 && fast(&rubbing) > 10, "the walk no longer rubs the rails with moving hips");
+    assert!(stuck.len() > 50, "with rail_stick the walk hardly touches the rails ({})", stuck.len());
+    let worst = stuck.iter().fold(0.0f64, |m, w| m.max(w.abs()));
+    assert!(worst < 1e-3, "a hip that pushed on the chassis still turns at {worst} rad/s");
+}
+
+#[test]
+fn link_friction_and_rail_stick_are_drawn_per_episode() {
+    let r = Run::new(
+        &[
+            no_pushes(),
+            ("link_friction", Value::Number(1.0)),
+            ("randomize_link_friction", Value::Number(0.5)),
+            ("rail_stick", Value::Number(0.5)),
+            ("randomize_rail_stick", Value::Number(0.5)),
+        ],
+        11,
+    );
+    let (f, s) = (r.get("episode_link_friction"), r.get("episode_rail_stick"));
+    assert!(f > 0.5 && f < 1.5 && f != 1.0, "episode_link_friction {f}");
+    assert!((0.0..=1.0).contains(&s) && s != 0.5, "episode_rail_stick {s}");
+    // A rougher link contact changes the walk.
+    let walk = |pairs: &[(&str, Value)]| {
+        let mut r = Run::new(pairs, 0);
+        r.run(&walk_action(), 1.0, |_| {}).unwrap();
+        r.obs.clone()
+    };
+    assert_ne!(walk(&[no_pushes()]), walk(&[no_pushes(), ("link_friction", Value::Number(2.0))]));
+}
+
+#[test]
+fn every_randomizable_key_is_in_the_docs_and_the_ppo_help() {
+    // The hand-written lists of docs/environments.md and of the PPO script's
+    // --randomize help follow RANDOMIZABLE (pmtg-ars builds its help from it).
+    use pmtg_envs::minitaur::env::RANDOMIZABLE;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let ppo = std::fs::read_to_string(root.join("training/src/pmtg_train/ppo.py")).unwrap();
+    let help: String = ppo.lines().skip_while(|l| !l.contains("\"--randomize\"")).take(4).collect();
+    let docs = std::fs::read_to_string(root.join("docs/environments.md")).unwrap();
+    let row = |start: &str| docs.lines().find(|l| l.starts_with(start)).unwrap_or_else(|| panic!("no {start} row"));
+    let (per_episode, randomize) = (row("| (per episode) |"), row("| `randomize_friction`"));
+    for key in RANDOMIZABLE {
+        assert!(help.contains(key), "ppo.py's --randomize help does not list {key}");
+        assert!(per_episode.contains(&format!("`{key}`")), "environments.md's per-episode row does not list {key}");
+        assert!(randomize.contains(&format!("`randomize_{key}`")), "environments.md does not list randomize_{key}");
+    }
+}

@@ -21,9 +21,8 @@ pub struct TrainArgs {
     #[arg(long = "config", value_name = "KEY=VALUE")]
     pub config: Vec<String>,
     /// Minitaur domain randomisation, per episode from its seed:
-    /// KEY=LOW:HIGH,... for friction, mass_scale, motor_strength, latency,
-    /// imu_noise, ground_contact_frequency, self_contact_frequency, shake_roll_torque, shake_pitch_torque, surge_force, rail_clearance (e.g. friction=0.6:1.2,latency=0:0.02).
-    #[arg(long, value_name = "SPEC")]
+    /// KEY=LOW:HIGH,... (the help lists the env's randomisable keys).
+    #[arg(long, value_name = "SPEC", help = randomize_help())]
     pub randomize: Option<String>,
     /// A TOML file with optional [hyper] (ARS settings) and [env] (config) tables;
     /// command-line flags override it.
@@ -72,6 +71,14 @@ pub struct TrainArgs {
     /// Stop after this many iterations in this invocation (to test resuming).
     #[arg(long, hide = true)]
     pub stop_after: Option<usize>,
+}
+
+/// The help of `--randomize`, listing the env's randomisable keys.
+fn randomize_help() -> String {
+    format!(
+        "Minitaur domain randomisation, per episode from its seed: KEY=LOW:HIGH,... for {} (e.g. friction=0.6:1.2,latency=0:0.02)",
+        pmtg_envs::minitaur::env::RANDOMIZABLE.join(", ")
+    )
 }
 
 /// Trains (or resumes) the run in `a.out`.

@@ -310,6 +310,8 @@ impl Minitaur {
                 RandomKey::ShakePitchTorque => ep.shake[1] = v,
                 RandomKey::SurgeForce => ep.shake[SURGE_AXIS] = v,
                 RandomKey::RailClearance => robot.model.rail_clearance = v,
+                RandomKey::LinkFriction => robot.model.link_friction = v,
+                RandomKey::RailStick => robot.model.rail_stick = v,
             }
         }
         (robot, ep)

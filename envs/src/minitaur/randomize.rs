@@ -13,7 +13,7 @@ pub(crate) const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisat
 
 /// The keys that may be randomised per episode, in the order their values
 /// are drawn from the episode's random stream.
-pub const RANDOMIZABLE: [&str; 11] = [
+pub const RANDOMIZABLE: [&str; 13] = [
     "friction",
     "mass_scale",
     "motor_strength",
@@ -25,6 +25,8 @@ pub const RANDOMIZABLE: [&str; 11] = [
     "shake_pitch_torque",
     "surge_force",
     "rail_clearance",
+    "link_friction",
+    "rail_stick",
 ];
 
 /// A key that may be randomised per episode, in [`RANDOMIZABLE`] order.
@@ -52,11 +54,15 @@ pub enum RandomKey {
     SurgeForce,
     /// `rail_clearance`.
     RailClearance,
+    /// `link_friction`.
+    LinkFriction,
+    /// `rail_stick`.
+    RailStick,
 }
 
 impl RandomKey {
     /// Every randomizable key, in draw order.
-    pub const ALL: [RandomKey; 11] = [
+    pub const ALL: [RandomKey; 13] = [
         RandomKey::Friction,
         RandomKey::MassScale,
         RandomKey::MotorStrength,
@@ -68,6 +74,8 @@ impl RandomKey {
         RandomKey::ShakePitchTorque,
         RandomKey::SurgeForce,
         RandomKey::RailClearance,
+        RandomKey::LinkFriction,
+        RandomKey::RailStick,
     ];
 
     /// The config key's name.

@@ -171,6 +171,20 @@ pub struct ModelOptions {
     pub foot_spring_stiffness: f64,
     /// The sprung feet's damping (N s/m; the reference's contact damping is 10).
     pub foot_spring_damping: f64,
+    /// After a physics step in which an upper link pushed on the chassis
+    /// (the side rails), this fraction of its hip's relative velocity is
+    /// removed by an equal and opposite angular impulse on the upper body
+    /// and the chassis: the stiction that the reference's rigid chains give
+    /// its rail contact (friction 0.25 x an impact of 100-1,000 N stops a
+    /// hip within a step there), where rapier's compliant joints give a
+    /// steady rub. 0: off.
+    pub rail_stick: f64,
+    /// Friction coefficient of the chassis and upper-link colliders
+    /// (PyBullet's default, 0.5; the reference multiplies two colliders'
+    /// coefficients, so 0.25 between two links). The rail rub's friction
+    /// brakes the back inboard hips; the reference's impacts make that
+    /// braking larger than this model's steady rub does.
+    pub link_friction: f64,
 }
 
 /// A sprung foot's mass (kg), taken from its lower link's.
@@ -194,6 +208,8 @@ impl ModelOptions {
         rail_clearance: 0.0,
         foot_spring_stiffness: 0.0,
         foot_spring_damping: 10.0,
+        rail_stick: 0.0,
+        link_friction: 0.5,
     };
 }
 
@@ -213,6 +229,8 @@ impl Default for ModelOptions {
             rail_clearance: 0.0,
             foot_spring_stiffness: 0.0,
             foot_spring_damping: 10.0,
+            rail_stick: 0.0,
+            link_friction: 0.5,
         }
     }
 }
@@ -316,9 +334,6 @@ pub struct RenderParts {
 const RAIL_PLATES: [(f32, f32); 2] = [(0.06513, -0.00305), (0.13487, 0.00305)];
 const UPPER_BOX_INBOARD: (f32, f32) = (0.0751, -0.00218);
 const UPPER_BOX_OUTBOARD: (f32, f32) = (0.10996, 0.00087);
-/// Friction of robot links other than the feet (PyBullet's default); the
-/// reference multiplies the two colliders' coefficients.
-const LINK_FRICTION: f32 = 0.5;
 
 /// The reference's lower-link box lengths (m) in motor order: 0.198 on the
 /// front legs' L chain, 0.2032 on the back-right R and back-left R chains.
@@ -423,7 +438,7 @@ impl Robot {
             let c = ColliderBuilder::cuboid(half.x, half.y, half.z)
                 .translation(offset)
                 .density(0.0)
-                .friction(LINK_FRICTION)
+                .friction(model.link_friction as f32)
                 .friction_combine_rule(combine)
                 .collision_groups(groups);
             world.colliders.insert_with_parent(c, chassis, &mut world.bodies);
@@ -467,7 +482,7 @@ impl Robot {
                     let c = ColliderBuilder::cuboid(0.055, 0.005, 0.005)
                         .translation(Vector::new(dir * 0.06, side * y - chain_y, z))
                         .density(0.0)
-                        .friction(LINK_FRICTION)
+                        .friction(model.link_friction as f32)
                         .friction_combine_rule(combine)
                         .collision_groups(upper_groups);
                     world.colliders.insert_with_parent(c, upper, &mut world.bodies);
@@ -734,11 +749,56 @@ impl Robot {
             chassis.apply_impulse(v(push[0] * dt, push[1] * dt, push[2] * dt), true);
         }
         self.world.step();
+        if self.config.model.rail_stick > 0.0 {
+            self.stick_hips_on_the_rails();
+        }
         // rapier 0.36 contains a non-finite body itself: it rolls the body back
         // to its last valid pose, zeroes and disables it, and reports it here.
         // A disabled chassis would go on as a frozen robot, so record it.
         self.blown_up |= !self.world.physics_pipeline.quarantine().is_empty();
         torques
+    }
+
+    /// [`ModelOptions::rail_stick`]: each upper body that pushed on the
+    /// chassis in the last physics step loses that fraction of its hip's
+    /// relative angular velocity, the chassis taking the opposite impulse.
+    fn stick_hips_on_the_rails(&mut self) {
+        let mut touching = [false; 8];
+        for (a, b, _, pair) in self.robot_contact_pairs() {
+            if pair.total_impulse_magnitude() > 0.0 {
+                match (a, b) {
+                    (0, u @ 1..=8) | (u @ 1..=8, 0) => touching[u - 1] = true,
+                    _ => {}
+                }
+            }
+        }
+        let f = self.config.model.rail_stick as f32;
+        let axis = self.hip_axis();
+        let chassis = self.body(self.chassis);
+        let k_chassis = axis.dot(chassis.mass_properties().effective_world_inv_inertia * axis);
+        // Upper i takes J_i and the chassis -sum(J): solved together, so that
+        // each touching hip keeps exactly (1 - f) of its relative velocity,
+        // whatever the chassis takes from the others.
+        let mut rel_k = [(0.0f32, 0.0f32); 8];
+        let (mut num, mut den) = (0.0f32, 1.0f32);
+        for i in (0..8).filter(|&i| touching[i]) {
+            let upper = self.body(self.uppers[i]);
+            let rel = f * (upper.angvel() - chassis.angvel()).dot(axis);
+            let k = axis.dot(upper.mass_properties().effective_world_inv_inertia * axis);
+            if k > 0.0 {
+                rel_k[i] = (rel, k);
+                num += rel / k;
+                den += k_chassis / k;
+            }
+        }
+        let sum = -num / den;
+        for (i, &(rel, k)) in rel_k.iter().enumerate().filter(|(_, rk)| rk.1 > 0.0) {
+            let j = -(rel + sum * k_chassis) / k;
+            self.world.bodies[self.uppers[i]].apply_torque_impulse(axis * j, true);
+        }
+        if sum != 0.0 {
+            self.world.bodies[self.chassis].apply_torque_impulse(axis * -sum, true);
+        }
     }
 
     /// The physics state (every body, collider, joint, contact and the

@@ -154,6 +154,22 @@ impl MinitaurKind {
                     )
                     .per_episode(),
                     K::number(
+                        "link_friction",
+                        "friction coefficient of the chassis and upper-link colliders (multiplied: the reference's 0.5 gives 0.25 between two links)",
+                        0.5,
+                        0.0,
+                        5.0,
+                    )
+                    .per_episode(),
+                    K::number(
+                        "rail_stick",
+                        "after a physics step in which an upper link pushed on the chassis (the side rails), this fraction of its hip's relative velocity is removed by an equal and opposite impulse on it and the chassis: the stiction the reference's rigid chains give its rail contact, where this model's joints give a steady rub (docs/fidelity.md, session 22); 0: off",
+                        0.0,
+                        0.0,
+                        1.0,
+                    )
+                    .per_episode(),
+                    K::number(
                         "ground_contact_damping_ratio",
                         "damping ratio of the soft foot-ground contact",
                         10.0,
@@ -284,6 +300,8 @@ impl MinitaurKind {
                     K::number("randomize_shake_pitch_torque", RANDOMIZE_DOC, 0.0, 0.0, 20.0),
                     K::number("randomize_surge_force", RANDOMIZE_DOC, 0.0, 0.0, 50.0),
                     K::number("randomize_rail_clearance", RANDOMIZE_DOC, 0.0, 0.0, 0.005),
+                    K::number("randomize_link_friction", RANDOMIZE_DOC, 0.0, 0.0, 5.0),
+                    K::number("randomize_rail_stick", RANDOMIZE_DOC, 0.0, 0.0, 1.0),
                     K::integer(
                         "debug_blowup_at_step",
                         "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",

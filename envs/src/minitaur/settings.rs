@@ -153,6 +153,8 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             rail_clearance: c.number("rail_clearance"),
             foot_spring_stiffness: c.number("foot_spring_stiffness"),
             foot_spring_damping: c.number("foot_spring_damping"),
+            rail_stick: c.number("rail_stick"),
+            link_friction: c.number("link_friction"),
         },
         ..RobotConfig::default()
     })
