@@ -76,6 +76,11 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # docs/fidelity.md, session 21).
   for s in 1 2 3; do $A train --seed $s "${PI[@]}" --config sigma_ratio=0.25 --randomize rail_clearance=0:0.002 --out runs/walk-sharp-rail-seed$s; done
   $A train --seed 2 "${FAST[@]}" "${PI[@]}" --randomize rail_clearance=0:0.002 --out runs/fast-pi-rail-seed2
+  # The rail contact's braking randomised: a hip that pushed on the chassis loses 0-100% of its relative
+  # velocity (rail_stick), and the link friction is 0.5-1.5 (link_friction; docs/fidelity.md, session 22).
+  R=(--randomize rail_stick=0:1,link_friction=0.5:1.5)
+  for s in 1 2 3; do $A train --seed $s "${PI[@]}" --config sigma_ratio=0.25 "${R[@]}" --out runs/walk-sharp-stick-seed$s; done
+  $A train --seed 2 "${FAST[@]}" "${PI[@]}" "${R[@]}" --out runs/fast-pi-stick-seed2
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
