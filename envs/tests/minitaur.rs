@@ -6,7 +6,7 @@ use std::f64::consts::FRAC_PI_2;
 use pmtg_core::config::{Overrides, Value};
 use pmtg_core::env::{Env, EnvKind};
 use pmtg_core::rng::Rng;
-use pmtg_envs::minitaur::env::MinitaurKind;
+use pmtg_envs::minitaur::env::{Minitaur, MinitaurKind};
 use pmtg_envs::minitaur::motor::Motor;
 use pmtg_envs::minitaur::robot::{self, Robot, RobotConfig};
 
@@ -252,18 +252,22 @@ fn a_blow_up_ends_the_episode_with_physics_error_and_finite_values() {
 
 /// Link-link forces across a gap (m) wider than `gap` over `seconds` of the
 /// TG-only walk, as (count, largest gap).
-fn forces_across_gaps(prediction: f64, seconds: f64, gap: f64) -> (usize, f64) {
-    use pmtg_envs::minitaur::env::Minitaur;
+/// The concrete env (its robot readable), reset from seed 0, with its rng
+/// and buffers.
+fn minitaur_at_reset(pairs: &[(&str, Value)]) -> (Minitaur, Rng, Vec<f32>, Vec<f32>) {
     let kind = MinitaurKind::new();
-    let o: Overrides = [no_pushes(), ("contact_prediction_distance", Value::Number(prediction))]
-        .into_iter()
-        .map(|(k, v)| (k.to_owned(), v))
-        .collect();
+    let o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), v.clone())).collect();
     let mut env = Minitaur::new(&kind.schema().resolve(&o).unwrap()).unwrap();
     let mut rng = Rng::new(0);
     let mut obs = vec![0.0; env.spec().observation.dim()];
     let mut info = vec![0.0; env.spec().info_keys.len()];
     env.reset(&mut rng, &mut obs, &mut info);
+    (env, rng, obs, info)
+}
+
+fn forces_across_gaps(prediction: f64, seconds: f64, gap: f64) -> (usize, f64) {
+    let (mut env, mut rng, mut obs, mut info) =
+        minitaur_at_reset(&[no_pushes(), ("contact_prediction_distance", Value::Number(prediction))]);
     let (mut count, mut widest) = (0, 0.0f64);
     for _ in 0..(seconds / 0.01).round() as usize {
         env.step(&walk_action(), &mut rng, &mut obs, &mut info);
@@ -431,14 +435,7 @@ fn a_rail_clearance_lifts_the_inboard_upper_links_off_the_rails() {
 /// The walk's chassis-upper link contacts after each control step, with the
 /// touching hip's velocity relative to the chassis (rad/s), over `seconds`.
 fn rail_hip_velocities(pairs: &[(&str, Value)], seconds: f64) -> Vec<f64> {
-    use pmtg_envs::minitaur::env::Minitaur;
-    let kind = MinitaurKind::new();
-    let o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), v.clone())).collect();
-    let mut env = Minitaur::new(&kind.schema().resolve(&o).unwrap()).unwrap();
-    let mut rng = Rng::new(0);
-    let mut obs = vec![0.0; env.spec().observation.dim()];
-    let mut info = vec![0.0; env.spec().info_keys.len()];
-    env.reset(&mut rng, &mut obs, &mut info);
+    let (mut env, mut rng, mut obs, mut info) = minitaur_at_reset(pairs);
     let names = robot::body_names();
     let mut out = Vec::new();
     for _ in 0..(seconds / 0.01).round() as usize {
