@@ -519,3 +519,76 @@ fn every_randomizable_key_is_in_the_docs_and_the_ppo_help() {
         assert!(randomize.contains(&format!("`randomize_{key}`")), "environments.md does not list randomize_{key}");
     }
 }
+
+/// The held robot (chassis fixed 1 m up, the reference's on-rack stand) with
+/// every leg on a 3 Hz swing and extension sweep, as a walk TG drives them:
+/// per motor, the RMS of motor angle minus target (rad) after the first
+/// second, and the physics steps in which an upper link pushed on the chassis.
+/// `rail_clearance` 0.000038 m makes the inner rail plates exactly coplanar
+/// with the inboard upper links, as in the reference (0 overlaps them by
+/// 0.038 mm: the unrolled boxes' rounded centres).
+fn held_sweep(recycling: bool, seconds: f64) -> ([f64; 8], usize) {
+    let kind = MinitaurKind::new();
+    let o: Overrides = [
+        ("contact_recycling".to_owned(), Value::Flag(recycling)),
+        ("rail_clearance".to_owned(), Value::Number(COPLANAR_RAILS)),
+    ]
+    .into_iter()
+    .collect();
+    let mut rc = pmtg_envs::minitaur::env::robot_config(&kind.schema().resolve(&o).unwrap()).unwrap();
+    rc.fixed_base = true;
+    rc.initial_height = 1.0;
+    let dt = rc.physics_dt;
+    let mut robot = Robot::new(rc);
+    let (mut sq, mut n, mut pushing) = ([0.0; 8], 0usize, 0usize);
+    for k in 0..(seconds / dt).round() as usize {
+        let t = k as f64 * dt;
+        let mut targets = [FRAC_PI_2; 8];
+        for l in 0..4 {
+            let phase = 2.0 * std::f64::consts::PI * (3.0 * t + 0.25 * l as f64);
+            let m = pmtg_envs::minitaur::leg::motor_angles(l, 0.5 * phase.cos(), 0.2 + 0.25 * phase.sin());
+            targets[2 * l] = m[0];
+            targets[2 * l + 1] = m[1];
+        }
+        robot.step(&targets, None, [0.0; 3]);
+        if t >= 1.0 {
+            for (s, (a, b)) in sq.iter_mut().zip(robot.motor_angles().iter().zip(targets)) {
+                *s += (a - b) * (a - b);
+            }
+            n += 1;
+            pushing += usize::from(robot.self_contacts().iter().any(|(a, b, f, _, _)| {
+                *f > 1.0 && (a == "chassis" || b == "chassis") && (a.starts_with("upper") || b.starts_with("upper"))
+            }));
+        }
+    }
+    (sq.map(|s| (s / n as f64).sqrt()), pushing)
+}
+
+/// The `rail_clearance` that makes the inner rail plates coplanar with the
+/// inboard upper links (the reference's geometry, docs/fidelity.md session 23).
+const COPLANAR_RAILS: f64 = 0.000038;
+
+#[test]
+fn without_contact_recycling_the_held_legs_swing_free_of_the_rails() {
+    // The reference's held legs all track alike (the walk TG: 0.13-0.19 rad,
+    // its back inboard chains 0.185 like the outboard ones), where rapier's
+    // recycled rail contact held those two hips (0.47 / 0.55 rad:
+    // `reference/scripts/session23/rack.py`, docs/fidelity.md session 23).
+    let (free, free_pushing) = held_sweep(false, 3.0);
+    let (held, held_pushing) = held_sweep(true, 3.0);
+    eprintln!(
+        "tracking rms without recycling {free:.3?} ({free_pushing} steps pushing), with {held:.3?} ({held_pushing})"
+    );
+    let outboard = free[0].max(free[1]).max(free[4]).max(free[5]);
+    for m in [3, 6] {
+        assert!(
+            free[m] < 1.5 * outboard,
+            "motor {m} tracks {:.3} rad against {outboard:.3} for the front legs",
+            free[m]
+        );
+    }
+    assert!(
+        held[3].max(held[6]) > 1.5 * held[0].max(held[1]).max(held[4]).max(held[5]),
+        "recycling no longer holds a hip: {held:.3?}"
+    );
+}

@@ -7,6 +7,9 @@
 //! * `trace`: an episode of the `minitaur` env, zero or seeded random actions,
 //!   every control step's leg poses, motor targets, TG parameters, base
 //!   position, roll, pitch and fall flag.
+//! * `replay`: given motor targets per control step (a JSON list of 8-vectors
+//!   on standard input), the robot alone (no env, no pushes), chassis held or
+//!   free, every control step's motor angles, velocities and torques.
 //!
 //! Every command takes the env's config keys (`--set key=value`, repeatable;
 //! `--config-file` with an `[env]` table, as `pmtg-ars` writes them), so the
@@ -96,6 +99,18 @@ enum Command {
         /// Scale of the random actions (a fraction of the bounds).
         #[arg(long, default_value_t = 1.0)]
         action_scale: f64,
+    },
+    /// Replay motor targets (a JSON list of 8-vectors, one per control step,
+    /// on standard input) on the robot alone, after `--settle` s at pi/2.
+    Replay {
+        #[command(flatten)]
+        config: ConfigArgs,
+        /// Hold the chassis fixed 1 m up (the reference's on-rack stand).
+        #[arg(long)]
+        held: bool,
+        /// Time standing at pi/2 before the replay (s).
+        #[arg(long, default_value_t = 0.5)]
+        settle: f64,
     },
 }
 
@@ -277,6 +292,40 @@ fn trace(c: &Config, seed: u64, random_actions: Option<u64>, scale: f64) -> Resu
     Ok(json!({"seed": seed, "x0": x0, "control_dt": spec.control_dt, "config": config, "rows": rows}))
 }
 
+fn replay(c: &Config, held: bool, settle: f64) -> Result<Json, String> {
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).map_err(|e| format!("standard input: {e}"))?;
+    let targets: Vec<[f64; 8]> =
+        serde_json::from_str(&text).map_err(|e| format!("standard input: not a JSON list of 8-vectors: {e}"))?;
+    let mut rc = robot_config(c).map_err(|e| e.to_string())?;
+    rc.fixed_base = held;
+    if held {
+        rc.initial_height = 1.0;
+    }
+    let dt = rc.physics_dt;
+    // The settings check that control_dt is a whole multiple of physics_dt.
+    let repeat = (c.number("control_dt") / dt).round() as usize;
+    let mut robot = Robot::new(rc);
+    for _ in 0..(settle / dt).round() as usize {
+        robot.step(&[FRAC_PI_2; 8], None, [0.0; 3]);
+    }
+    let mut rows = Vec::with_capacity(targets.len());
+    for t in &targets {
+        let mut tau = [0.0; 8];
+        for _ in 0..repeat {
+            let s = robot.step(t, None, [0.0; 3]);
+            for (a, b) in tau.iter_mut().zip(s) {
+                *a += b / repeat as f64;
+            }
+        }
+        let vel: Vec<f64> = (0..8).map(|i| robot.motor_velocity(i)).collect();
+        rows.push(json!({"motor_angles": robot.motor_angles(), "motor_velocities": vel, "torques": tau,
+            "imu": robot.imu(), "base": robot.base_position(), "ground_forces": robot.ground_normal_forces(),
+            "self_contact_force": robot.self_contact_force(), "self_contacts": robot.self_contacts()}));
+    }
+    Ok(json!({"dt": dt, "action_repeat": repeat, "held": held, "rows": rows}))
+}
+
 fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -290,6 +339,7 @@ fn main() {
         Command::Trace { config, seed, random_actions, action_scale } => {
             resolve(config, &[]).and_then(|c| trace(&c, *seed, *random_actions, *action_scale))
         }
+        Command::Replay { config, held, settle } => resolve(config, &[]).and_then(|c| replay(&c, *held, *settle)),
     };
     match result {
         Ok(j) => {

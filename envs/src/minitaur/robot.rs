@@ -147,6 +147,15 @@ pub struct ModelOptions {
     /// per contact point) instead of its simplified per-manifold friction
     /// with a twist constraint.
     pub coulomb_friction: bool,
+    /// rapier 0.36's contact recycling: a contact pair whose colliders moved
+    /// less than 5 cm (translation plus rotation arc) relative to each other
+    /// since its last full update keeps its contact points and normal, riding
+    /// rigidly on the bodies, instead of being recomputed. Bullet recomputes
+    /// every step. With recycling, an upper link that meets a side rail's
+    /// plate edge keeps that edge's normal as it swings on, and its hip is
+    /// held in the air, where the reference's swings free (`docs/fidelity.md`,
+    /// session 23). `false`: every pair recomputed every step.
+    pub contact_recycling: bool,
     /// rapier's contact prediction distance (m): how far apart two colliders
     /// may be and still enter the solver as a speculative contact. rapier's
     /// default, 0.02 m, let the matched model's lower links push on the
@@ -160,8 +169,9 @@ pub struct ModelOptions {
     /// are coplanar (to 0.01 mm), and Bullet's rigid chains turn sub-mm
     /// overlaps into intermittent 100-1,000 N impacts where rapier's
     /// compliant joints give a steady rub (`docs/fidelity.md`); a gap makes
-    /// the rail meet a link only when the link swings toward it. 0: the
-    /// reference's geometry.
+    /// the rail meet a link only when the link swings toward it. 0 overlaps
+    /// plate and link by 0.038 mm (the unrolled boxes' centres below are
+    /// rounded); 0.000038 is the reference's coplanar geometry (session 23).
     pub rail_clearance: f64,
     /// Sprung feet: each lower link's ground contact is a small "shoe" body
     /// on a prismatic joint along the link, held by a spring of this
@@ -203,6 +213,7 @@ impl ModelOptions {
         ground_contact_frequency: 60.0,
         ground_contact_damping_ratio: 10.0,
         coulomb_friction: false,
+        contact_recycling: true,
         self_contact_frequency: 30.0,
         contact_prediction_distance: 0.02,
         rail_clearance: 0.0,
@@ -224,6 +235,7 @@ impl Default for ModelOptions {
             ground_contact_frequency: 80.0,
             ground_contact_damping_ratio: 10.0,
             coulomb_friction: true,
+            contact_recycling: true,
             self_contact_frequency: 30.0,
             contact_prediction_distance: 0.002,
             rail_clearance: 0.0,
@@ -354,6 +366,7 @@ impl Robot {
             SpringCoefficients::new(model.ground_contact_frequency as f32, model.ground_contact_damping_ratio as f32);
         world.integration_parameters.contact_softness.natural_frequency = model.self_contact_frequency as f32;
         world.integration_parameters.normalized_prediction_distance = model.contact_prediction_distance as f32;
+        world.integration_parameters.contact_recycling = model.contact_recycling;
         if model.coulomb_friction {
             world.integration_parameters.friction_model = FrictionModel::Coulomb;
         }

@@ -122,6 +122,11 @@ impl MinitaurKind {
                         "coulomb",
                         &["coulomb", "simplified"],
                     ),
+                    K::flag(
+                        "contact_recycling",
+                        "rapier's contact recycling: a contact pair that moved less than 5 cm since its last full update keeps its points and normal instead of being recomputed (Bullet recomputes every step); with it, an upper link that met a rail plate's edge is held there as it swings on, in the air too (docs/fidelity.md, session 23)",
+                        true,
+                    ),
                     K::number(
                         "ground_contact_frequency",
                         "natural frequency of the soft foot-ground contact (Hz; rapier's static contact softness)",
@@ -147,7 +152,7 @@ impl MinitaurKind {
                     ),
                     K::number(
                         "rail_clearance",
-                        "a gap (m) between each side rail's inner plate and the inboard upper links (the plates moved inboard): the reference's are coplanar, and its rigid chains turn sub-mm overlaps into intermittent impacts where this model's joints give a steady rub (docs/fidelity.md, session 21); 0: the reference's geometry",
+                        "a gap (m) between each side rail's inner plate and the inboard upper links (the plates moved inboard): the reference's are coplanar, and its rigid chains turn sub-mm overlaps into intermittent impacts where this model's joints give a steady rub (docs/fidelity.md, session 21); 0 overlaps them by 0.038 mm (rounded box centres), 0.000038 is the reference's coplanar geometry (session 23)",
                         0.0,
                         0.0,
                         0.005,

@@ -148,6 +148,7 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             ground_contact_frequency: c.number("ground_contact_frequency"),
             ground_contact_damping_ratio: c.number("ground_contact_damping_ratio"),
             coulomb_friction: c.choice("friction_model") == "coulomb",
+            contact_recycling: c.flag("contact_recycling"),
             self_contact_frequency: c.number("self_contact_frequency"),
             contact_prediction_distance: c.number("contact_prediction_distance"),
             rail_clearance: c.number("rail_clearance"),
