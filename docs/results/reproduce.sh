@@ -81,6 +81,11 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   R=(--randomize rail_stick=0:1,link_friction=0.5:1.5)
   for s in 1 2 3; do $A train --seed $s "${PI[@]}" --config sigma_ratio=0.25 "${R[@]}" --out runs/walk-sharp-stick-seed$s; done
   $A train --seed 2 "${FAST[@]}" "${PI[@]}" "${R[@]}" --out runs/fast-pi-stick-seed2
+  # Session 23: attempt 16, attempt 15 on the rail contact without rapier's contact recycling and with the
+  # reference's coplanar plates (docs/fidelity.md, session 23).
+  FIX=(--config contact_recycling=false --config rail_clearance=0.000038)
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R[@]}" --out runs/walk-fixed-seed$s; done
+  $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${PI[@]}" "${R[@]}" --out runs/fast-fixed-seed2
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then

@@ -150,11 +150,12 @@ pub struct ModelOptions {
     /// rapier 0.36's contact recycling: a contact pair whose colliders moved
     /// less than 5 cm (translation plus rotation arc) relative to each other
     /// since its last full update keeps its contact points and normal, riding
-    /// rigidly on the bodies, instead of being recomputed. Bullet recomputes
-    /// every step. With recycling, an upper link that meets a side rail's
-    /// plate edge keeps that edge's normal as it swings on, and its hip is
-    /// held in the air, where the reference's swings free (`docs/fidelity.md`,
-    /// session 23). `false`: every pair recomputed every step.
+    /// rigidly on the bodies, instead of being recomputed. Bullet runs its
+    /// narrow phase on every pair every step. With recycling, an upper link
+    /// that meets a side rail's plate edge keeps that edge's normal as it
+    /// swings on, and its hip is held in the air, where the reference's
+    /// swings free (`docs/fidelity.md`, session 23). `false`: every pair
+    /// recomputed every step.
     pub contact_recycling: bool,
     /// rapier's contact prediction distance (m): how far apart two colliders
     /// may be and still enter the solver as a speculative contact. rapier's

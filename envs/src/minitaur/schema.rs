@@ -124,7 +124,7 @@ impl MinitaurKind {
                     ),
                     K::flag(
                         "contact_recycling",
-                        "rapier's contact recycling: a contact pair that moved less than 5 cm since its last full update keeps its points and normal instead of being recomputed (Bullet recomputes every step); with it, an upper link that met a rail plate's edge is held there as it swings on, in the air too (docs/fidelity.md, session 23)",
+                        "rapier's contact recycling: a contact pair that moved less than 5 cm since its last full update keeps its points and normal instead of being recomputed (Bullet runs its narrow phase on every pair every step); with it, an upper link that met a rail plate's edge is held there as it swings on, in the air too (docs/fidelity.md, session 23)",
                         true,
                     ),
                     K::number(
