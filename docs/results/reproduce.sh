@@ -86,6 +86,8 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   FIX=(--config contact_recycling=false --config rail_clearance=0.000038)
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R[@]}" --out runs/walk-fixed-seed$s; done
   $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${PI[@]}" "${R[@]}" --out runs/fast-fixed-seed2
+  # Attempt 17: attempt 16 with the rail braking engaged by a touch (rail_stick_trigger; docs/fidelity.md, session 23).
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" --config rail_stick_trigger=touch "${PI[@]}" --config sigma_ratio=0.25 "${R[@]}" --out runs/walk-touch-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then

@@ -592,3 +592,41 @@ fn without_contact_recycling_the_held_legs_swing_free_of_the_rails() {
         "recycling no longer holds a hip: {held:.3?}"
     );
 }
+
+/// Mean |speed| (rad/s) of the back inboard hips (motors 3 and 6) after each
+/// control step over `seconds` of the walk.
+fn back_inboard_hip_speed(pairs: &[(&str, Value)], seconds: f64) -> f64 {
+    let (mut env, mut rng, mut obs, mut info) = minitaur_at_reset(pairs);
+    let (mut sum, mut n) = (0.0, 0usize);
+    for _ in 0..(seconds / 0.01).round() as usize {
+        env.step(&walk_action(), &mut rng, &mut obs, &mut info);
+        sum += env.robot().motor_velocity(3).abs() + env.robot().motor_velocity(6).abs();
+        n += 2;
+    }
+    sum / n as f64
+}
+
+#[test]
+fn rail_stick_on_touch_brakes_the_hips_the_fixed_rail_contact_leaves_free() {
+    // With the reference's rail geometry and no contact recycling the plates
+    // seldom push, so rail_stick engaged by a push hardly acts; engaged by a
+    // touch it stops the back inboard hips wherever their links lie on the
+    // plates (docs/fidelity.md, session 23).
+    let fixed = |trigger: &str| {
+        back_inboard_hip_speed(
+            &[
+                no_pushes(),
+                ("contact_recycling", Value::Flag(false)),
+                ("rail_clearance", Value::Number(COPLANAR_RAILS)),
+                ("rail_stick", Value::Number(1.0)),
+                ("rail_stick_trigger", Value::Text(trigger.to_owned())),
+            ],
+            3.0,
+        )
+    };
+    let (push, touch) = (fixed("push"), fixed("touch"));
+    eprintln!(
+        "back inboard hips' mean speed over 3 s of the walk, rail_stick 1: {push:.2} rad/s on a push, {touch:.2} on a touch"
+    );
+    assert!(touch < 0.7 * push, "on a touch the hips still turn at {touch:.2} rad/s against {push:.2}");
+}

@@ -117,6 +117,12 @@ pub enum ChainLayout {
     Mirrored,
 }
 
+/// How close (m) an upper link and the chassis must be for
+/// [`ModelOptions::rail_stick_on_touch`] to count them as touching: 0.01 mm,
+/// about the reference's coplanar rail faces' float noise (its links touch
+/// their plates at -0.003 to 0 mm, `docs/fidelity.md`, session 23).
+pub const RAIL_TOUCH: f32 = 1e-5;
+
 /// Model options, each a `minitaur` config key (defaults: the reference).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModelOptions {
@@ -190,6 +196,14 @@ pub struct ModelOptions {
     /// hip within a step there), where rapier's compliant joints give a
     /// steady rub. 0: off.
     pub rail_stick: f64,
+    /// What engages [`ModelOptions::rail_stick`]: `false`, a step in which
+    /// the upper link pushed on the chassis (a non-zero contact impulse);
+    /// `true`, a step in which it touched the chassis (a contact point at
+    /// most [`RAIL_TOUCH`] apart, with or without force). With the
+    /// reference's rail geometry and no contact recycling the plates seldom
+    /// push, and the reference's braking comes in steps where they touch
+    /// (`docs/fidelity.md`, session 23).
+    pub rail_stick_on_touch: bool,
     /// Friction coefficient of the chassis and upper-link colliders
     /// (PyBullet's default, 0.5; the reference multiplies two colliders'
     /// coefficients, so 0.25 between two links). The rail rub's friction
@@ -221,6 +235,7 @@ impl ModelOptions {
         foot_spring_stiffness: 0.0,
         foot_spring_damping: 10.0,
         rail_stick: 0.0,
+        rail_stick_on_touch: false,
         link_friction: 0.5,
     };
 }
@@ -243,6 +258,7 @@ impl Default for ModelOptions {
             foot_spring_stiffness: 0.0,
             foot_spring_damping: 10.0,
             rail_stick: 0.0,
+            rail_stick_on_touch: false,
             link_friction: 0.5,
         }
     }
@@ -773,13 +789,20 @@ impl Robot {
         torques
     }
 
-    /// [`ModelOptions::rail_stick`]: each upper body that pushed on the
-    /// chassis in the last physics step loses that fraction of its hip's
+    /// [`ModelOptions::rail_stick`]: each upper body that pushed on (or,
+    /// with [`ModelOptions::rail_stick_on_touch`], touched) the chassis in
+    /// the last physics step loses that fraction of its hip's
     /// relative angular velocity, the chassis taking the opposite impulse.
     fn stick_hips_on_the_rails(&mut self) {
         let mut touching = [false; 8];
+        let on_touch = self.config.model.rail_stick_on_touch;
         for (a, b, _, pair) in self.robot_contact_pairs() {
-            if pair.total_impulse_magnitude() > 0.0 {
+            let engaged = if on_touch {
+                pair.manifolds().iter().flat_map(|m| m.points.iter()).any(|p| p.dist <= RAIL_TOUCH)
+            } else {
+                pair.total_impulse_magnitude() > 0.0
+            };
+            if engaged {
                 match (a, b) {
                     (0, u @ 1..=8) | (u @ 1..=8, 0) => touching[u - 1] = true,
                     _ => {}

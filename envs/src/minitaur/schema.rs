@@ -168,12 +168,18 @@ impl MinitaurKind {
                     .per_episode(),
                     K::number(
                         "rail_stick",
-                        "after a physics step in which an upper link pushed on the chassis (the side rails), this fraction of its hip's relative velocity is removed by an equal and opposite impulse on it and the chassis: the stiction the reference's rigid chains give its rail contact, where this model's joints give a steady rub (docs/fidelity.md, session 22); 0: off",
+                        "after a physics step in which an upper link pushed on (or, with rail_stick_trigger=touch, touched) the chassis (the side rails), this fraction of its hip's relative velocity is removed by an equal and opposite impulse on it and the chassis: the stiction the reference's rigid chains give its rail contact, where this model's joints give a steady rub (docs/fidelity.md, session 22); 0: off",
                         0.0,
                         0.0,
                         1.0,
                     )
                     .per_episode(),
+                    K::choice(
+                        "rail_stick_trigger",
+                        "what engages rail_stick: push, a step in which an upper link pushed on the chassis; touch, a step in which it came within 0.01 mm of it, with or without force (the reference's braking comes where its links touch the plates, docs/fidelity.md, session 23)",
+                        "push",
+                        &["push", "touch"],
+                    ),
                     K::number(
                         "ground_contact_damping_ratio",
                         "damping ratio of the soft foot-ground contact",

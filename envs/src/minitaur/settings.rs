@@ -155,6 +155,7 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             foot_spring_stiffness: c.number("foot_spring_stiffness"),
             foot_spring_damping: c.number("foot_spring_damping"),
             rail_stick: c.number("rail_stick"),
+            rail_stick_on_touch: c.choice("rail_stick_trigger") == "touch",
             link_friction: c.number("link_friction"),
         },
         ..RobotConfig::default()
