@@ -543,13 +543,13 @@ fn held_sweep(recycling: bool, seconds: f64) -> ([f64; 8], usize) {
     let (mut sq, mut n, mut pushing) = ([0.0; 8], 0usize, 0usize);
     for k in 0..(seconds / dt).round() as usize {
         let t = k as f64 * dt;
-        let mut targets = [FRAC_PI_2; 8];
+        let mut poses = [0.0; 8];
         for l in 0..4 {
             let phase = 2.0 * std::f64::consts::PI * (3.0 * t + 0.25 * l as f64);
-            let m = pmtg_envs::minitaur::leg::motor_angles(l, 0.5 * phase.cos(), 0.2 + 0.25 * phase.sin());
-            targets[2 * l] = m[0];
-            targets[2 * l + 1] = m[1];
+            poses[2 * l] = 0.5 * phase.cos();
+            poses[2 * l + 1] = 0.2 + 0.25 * phase.sin();
         }
+        let targets = pmtg_envs::minitaur::leg::motor_targets(&poses);
         robot.step(&targets, None, [0.0; 3]);
         if t >= 1.0 {
             for (s, (a, b)) in sq.iter_mut().zip(robot.motor_angles().iter().zip(targets)) {

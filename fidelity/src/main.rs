@@ -142,10 +142,9 @@ fn toml_value(key: &str, v: &toml::Value) -> Result<Value, String> {
     })
 }
 
-fn motor_step(c: &Config, motors: &[usize], delta: f64, held: bool, before: f64, seconds: f64) -> Result<Json, String> {
-    if let Some(m) = motors.iter().find(|&&m| m >= 8) {
-        return Err(format!("--motors: {m} is not a motor index (0..7)"));
-    }
+/// The robot alone, chassis held 1 m up (the reference's on-rack stand) or
+/// free, after `seconds` with every motor at pi/2; and its physics step (s).
+fn robot_at_rest(c: &Config, held: bool, seconds: f64) -> Result<(Robot, f64), String> {
     let mut rc = robot_config(c).map_err(|e| e.to_string())?;
     rc.fixed_base = held;
     if held {
@@ -153,10 +152,18 @@ fn motor_step(c: &Config, motors: &[usize], delta: f64, held: bool, before: f64,
     }
     let dt = rc.physics_dt;
     let mut robot = Robot::new(rc);
-    let mut targets = [FRAC_PI_2; 8];
-    for _ in 0..(before / dt).round() as usize {
-        robot.step(&targets, None, [0.0; 3]);
+    for _ in 0..(seconds / dt).round() as usize {
+        robot.step(&[FRAC_PI_2; 8], None, [0.0; 3]);
     }
+    Ok((robot, dt))
+}
+
+fn motor_step(c: &Config, motors: &[usize], delta: f64, held: bool, before: f64, seconds: f64) -> Result<Json, String> {
+    if let Some(m) = motors.iter().find(|&&m| m >= 8) {
+        return Err(format!("--motors: {m} is not a motor index (0..7)"));
+    }
+    let (mut robot, dt) = robot_at_rest(c, held, before)?;
+    let mut targets = [FRAC_PI_2; 8];
     for &m in motors {
         targets[m] += delta;
     }
@@ -174,12 +181,7 @@ fn stand(c: &Config, extension: f64, seconds: f64) -> Result<Json, String> {
     let rc = robot_config(c).map_err(|e| e.to_string())?;
     let dt = rc.physics_dt;
     let mut robot = Robot::new(rc);
-    let mut targets = [0.0; 8];
-    for l in 0..4 {
-        let m = leg::motor_angles(l, 0.0, extension);
-        targets[2 * l] = m[0];
-        targets[2 * l + 1] = m[1];
-    }
+    let targets = leg::motor_targets(&[0.0, extension, 0.0, extension, 0.0, extension, 0.0, extension]);
     let mut heights = Vec::new();
     for k in 0..(seconds / dt).round() as usize {
         robot.step(&targets, None, [0.0; 3]);
@@ -297,18 +299,9 @@ fn replay(c: &Config, held: bool, settle: f64) -> Result<Json, String> {
     std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).map_err(|e| format!("standard input: {e}"))?;
     let targets: Vec<[f64; 8]> =
         serde_json::from_str(&text).map_err(|e| format!("standard input: not a JSON list of 8-vectors: {e}"))?;
-    let mut rc = robot_config(c).map_err(|e| e.to_string())?;
-    rc.fixed_base = held;
-    if held {
-        rc.initial_height = 1.0;
-    }
-    let dt = rc.physics_dt;
+    let (mut robot, dt) = robot_at_rest(c, held, settle)?;
     // The settings check that control_dt is a whole multiple of physics_dt.
     let repeat = (c.number("control_dt") / dt).round() as usize;
-    let mut robot = Robot::new(rc);
-    for _ in 0..(settle / dt).round() as usize {
-        robot.step(&[FRAC_PI_2; 8], None, [0.0; 3]);
-    }
     let mut rows = Vec::with_capacity(targets.len());
     for t in &targets {
         let mut tau = [0.0; 8];

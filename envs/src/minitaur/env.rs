@@ -316,17 +316,6 @@ impl Minitaur {
         }
         (robot, ep)
     }
-
-    /// Leg poses to the eight motor targets.
-    fn motor_targets(u: &[f64; 8]) -> [f64; 8] {
-        let mut t = [0.0; 8];
-        for l in 0..4 {
-            let m = leg::motor_angles(l, u[2 * l], u[2 * l + 1]);
-            t[2 * l] = m[0];
-            t[2 * l + 1] = m[1];
-        }
-        t
-    }
 }
 
 /// Metres of push arrow per newton.
@@ -401,7 +390,7 @@ impl Env for Minitaur {
         self.speed_estimate = 0.0;
         self.speed_integral = 0.0;
         self.imu_history.clear();
-        let neutral = Self::motor_targets(&[0.0; 8]);
+        let neutral = leg::motor_targets(&[0.0; 8]);
         for _ in 0..(self.s.settle / self.s.robot.physics_dt).round() as usize {
             self.robot.step(&neutral, None, [0.0; 3]);
         }
@@ -429,7 +418,7 @@ impl Env for Minitaur {
             u[2 * l] = s;
             u[2 * l + 1] = e;
         }
-        let targets = Self::motor_targets(&u);
+        let targets = leg::motor_targets(&u);
         let start = self.robot.base_position();
         if self.s.blowup_at > 0 && self.steps + 1 == self.s.blowup_at {
             self.robot.corrupt_state();

@@ -61,6 +61,18 @@ pub fn motor_angles(leg: usize, swing: f64, extension: f64) -> [f64; 2] {
     if is_left(leg) { [back, front] } else { [front, back] }
 }
 
+/// The eight motor targets (motor order) of four leg poses
+/// `[s0, e0, s1, e1, ...]`.
+pub fn motor_targets(poses: &[f64; 8]) -> [f64; 8] {
+    let mut t = [0.0; 8];
+    for l in 0..4 {
+        let m = motor_angles(l, poses[2 * l], poses[2 * l + 1]);
+        t[2 * l] = m[0];
+        t[2 * l + 1] = m[1];
+    }
+    t
+}
+
 /// The leg pose `(s, e)` of motor angles `[m0, m1]` (inverse of [`motor_angles`]
 /// within the limits).
 pub fn leg_pose(leg: usize, m: [f64; 2]) -> (f64, f64) {
