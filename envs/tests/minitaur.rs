@@ -527,14 +527,9 @@ fn every_randomizable_key_is_in_the_docs_and_the_ppo_help() {
 /// `rail_clearance` 0.000038 m makes the inner rail plates exactly coplanar
 /// with the inboard upper links, as in the reference (0 overlaps them by
 /// 0.038 mm: the unrolled boxes' rounded centres).
-fn held_sweep(recycling: bool, seconds: f64) -> ([f64; 8], usize) {
+fn held_sweep(pairs: &[(&str, Value)], seconds: f64) -> ([f64; 8], usize) {
     let kind = MinitaurKind::new();
-    let o: Overrides = [
-        ("contact_recycling".to_owned(), Value::Flag(recycling)),
-        ("rail_clearance".to_owned(), Value::Number(COPLANAR_RAILS)),
-    ]
-    .into_iter()
-    .collect();
+    let o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), v.clone())).collect();
     let mut rc = pmtg_envs::minitaur::env::robot_config(&kind.schema().resolve(&o).unwrap()).unwrap();
     rc.fixed_base = true;
     rc.initial_height = 1.0;
@@ -564,8 +559,9 @@ fn held_sweep(recycling: bool, seconds: f64) -> ([f64; 8], usize) {
     (sq.map(|s| (s / n as f64).sqrt()), pushing)
 }
 
-/// The `rail_clearance` that makes the inner rail plates coplanar with the
-/// inboard upper links (the reference's geometry, docs/fidelity.md session 23).
+/// The `rail_clearance` of the fixed rail contact (docs/fidelity.md session
+/// 23): the inner rail plates 8 um from the inboard upper links (rapier's
+/// distance there is 7.99e-6 m; 0.000030 would make them coplanar).
 const COPLANAR_RAILS: f64 = 0.000038;
 
 #[test]
@@ -574,8 +570,11 @@ fn without_contact_recycling_the_held_legs_swing_free_of_the_rails() {
     // its back inboard chains 0.185 like the outboard ones), where rapier's
     // recycled rail contact held those two hips (0.47 / 0.55 rad:
     // `reference/scripts/session23/rack.py`, docs/fidelity.md session 23).
-    let (free, free_pushing) = held_sweep(false, 3.0);
-    let (held, held_pushing) = held_sweep(true, 3.0);
+    let fixed = |recycling: bool| {
+        [("contact_recycling", Value::Flag(recycling)), ("rail_clearance", Value::Number(COPLANAR_RAILS))]
+    };
+    let (free, free_pushing) = held_sweep(&fixed(false), 3.0);
+    let (held, held_pushing) = held_sweep(&fixed(true), 3.0);
     eprintln!(
         "tracking rms without recycling {free:.3?} ({free_pushing} steps pushing), with {held:.3?} ({held_pushing})"
     );
@@ -629,4 +628,111 @@ fn rail_stick_on_touch_brakes_the_hips_the_fixed_rail_contact_leaves_free() {
         "back inboard hips' mean speed over 3 s of the walk, rail_stick 1: {push:.2} rad/s on a push, {touch:.2} on a touch"
     );
     assert!(touch < 0.7 * push, "on a touch the hips still turn at {touch:.2} rad/s against {push:.2}");
+}
+
+/// The overrides of Bullet's rail contact (`rail_manifold=bullet`) at a link
+/// contact frequency, on the fixed rail contact (no contact recycling, the
+/// plates 8 um from the links).
+fn bullet_rails(manifold: &str, frequency: f64) -> Vec<(&'static str, Value)> {
+    vec![
+        ("contact_recycling", Value::Flag(false)),
+        ("rail_clearance", Value::Number(COPLANAR_RAILS)),
+        ("rail_manifold", Value::Text(manifold.to_owned())),
+        ("self_contact_frequency", Value::Number(frequency)),
+    ]
+}
+
+/// Over `seconds` of the walk on the ground: the share of control steps in
+/// which a back inboard upper link pushed on the chassis with over 1 N, and the
+/// back inboard hips' mean |speed| (rad/s).
+fn ground_rail_push(pairs: &[(&str, Value)], seconds: f64) -> (f64, f64) {
+    let mut pairs = pairs.to_vec();
+    pairs.push(no_pushes());
+    let (mut env, mut rng, mut obs, mut info) = minitaur_at_reset(&pairs);
+    let (mut pushed, mut speed, mut n) = (0usize, 0.0, 0usize);
+    for _ in 0..(seconds / 0.01).round() as usize {
+        env.step(&walk_action(), &mut rng, &mut obs, &mut info);
+        let r = env.robot();
+        pushed += usize::from(r.self_contacts().iter().any(|(a, b, f, _, _)| {
+            *f > 1.0
+                && (a == "chassis" || b == "chassis")
+                && [a, b].iter().any(|l| l.ends_with("back_left_R") || l.ends_with("back_right_L"))
+        }));
+        speed += r.motor_velocity(3).abs() + r.motor_velocity(6).abs();
+        n += 1;
+    }
+    (pushed as f64 / n as f64, speed / (2 * n) as f64)
+}
+
+#[test]
+fn bullet_rail_contacts_brake_the_hips_on_the_ground_and_leave_them_free_in_the_air() {
+    // The reference's rail force is Bullet's persistent manifold: points kept
+    // with their world normals, which a rolling chassis tilts
+    // (reference/scripts/session24/rail_manifold.py): on the ground its back
+    // inboard links push in 13-33% of steps, held in the air in none, where
+    // they track like the other chains (docs/fidelity.md, session 24).
+    let (held, held_pushing) = held_sweep(&bullet_rails("bullet", 600.0), 3.0);
+    let outboard = held[0].max(held[1]).max(held[4]).max(held[5]);
+    eprintln!("held, bullet rail contacts: tracking rms {held:.3?}, pushing in {held_pushing} physics steps");
+    for m in [3, 6] {
+        assert!(held[m] < 1.5 * outboard, "held: motor {m} tracks {:.3} rad against {outboard:.3}", held[m]);
+    }
+    let (fresh, fresh_speed) = ground_rail_push(&bullet_rails("fresh", 600.0), 3.0);
+    let (bullet, bullet_speed) = ground_rail_push(&bullet_rails("bullet", 600.0), 3.0);
+    eprintln!(
+        "on the ground: back inboard links push in {fresh:.2} of control steps with fresh contacts ({fresh_speed:.2} rad/s), {bullet:.2} with Bullet's ({bullet_speed:.2} rad/s)"
+    );
+    assert!(
+        bullet > 0.1 && bullet > 3.0 * fresh,
+        "Bullet's points push in {bullet:.2} of steps, fresh ones in {fresh:.2}"
+    );
+    assert!(
+        bullet_speed < fresh_speed,
+        "the hips turn at {bullet_speed:.2} rad/s with Bullet's points, {fresh_speed:.2} without"
+    );
+}
+
+#[test]
+fn bullet_rail_contacts_need_contact_recycling_off() {
+    let kind = MinitaurKind::new();
+    let o: Overrides = [("rail_manifold".to_owned(), Value::Text("bullet".to_owned()))].into_iter().collect();
+    let err = Minitaur::new(&kind.schema().resolve(&o).unwrap()).unwrap_err().to_string();
+    assert!(err.contains("rail_manifold") && err.contains("contact_recycling=false"), "{err}");
+}
+
+#[test]
+fn the_stale_rail_brake_holds_the_hips_on_the_ground_and_not_in_the_air() {
+    // rail_brake_torque engaged by Bullet's stale rail points: the reference's
+    // hips stick in its forced steps (0.0-0.3 rad/s) on the ground, and held in
+    // the air swing like the other chains (docs/fidelity.md, session 24).
+    let braked = |torque: f64| {
+        let mut pairs = bullet_rails("bullet", 30.0);
+        pairs.push(("rail_stick_trigger", Value::Text("stale".to_owned())));
+        pairs.push(("rail_brake_torque", Value::Number(torque)));
+        pairs
+    };
+    let (held, _) = held_sweep(&braked(8.0), 3.0);
+    let outboard = held[0].max(held[1]).max(held[4]).max(held[5]);
+    for m in [3, 6] {
+        assert!(held[m] < 1.5 * outboard, "held: motor {m} tracks {:.3} rad against {outboard:.3}", held[m]);
+    }
+    let (_, free) = ground_rail_push(&braked(0.0), 3.0);
+    let (_, stuck) = ground_rail_push(&braked(8.0), 3.0);
+    eprintln!(
+        "held, braked: tracking rms {held:.3?}; on the ground the back inboard hips turn at {free:.2} rad/s unbraked, {stuck:.2} braked"
+    );
+    assert!(stuck < 0.8 * free, "braked, the hips still turn at {stuck:.2} rad/s against {free:.2}");
+}
+
+#[test]
+fn the_stale_trigger_needs_bullet_rail_contacts() {
+    let kind = MinitaurKind::new();
+    let o: Overrides = [
+        ("contact_recycling".to_owned(), Value::Flag(false)),
+        ("rail_stick_trigger".to_owned(), Value::Text("stale".to_owned())),
+    ]
+    .into_iter()
+    .collect();
+    let err = Minitaur::new(&kind.schema().resolve(&o).unwrap()).unwrap_err().to_string();
+    assert!(err.contains("rail_stick_trigger") && err.contains("rail_manifold=bullet"), "{err}");
 }

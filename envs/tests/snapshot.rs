@@ -71,3 +71,17 @@ fn a_restored_minitaur_continues_bit_for_bit() {
     ]);
     check("minitaur", o, 300, 1000);
 }
+
+#[test]
+fn a_restored_minitaur_with_bullet_rail_contacts_continues_bit_for_bit() {
+    // rail_manifold=bullet keeps contact points from step to step outside
+    // rapier's world: a snapshot carries them too.
+    let o = Overrides::from([
+        ("episode_seconds".to_owned(), Value::Number(20.0)),
+        ("contact_recycling".to_owned(), Value::Flag(false)),
+        ("rail_clearance".to_owned(), Value::Number(0.000038)),
+        ("rail_manifold".to_owned(), Value::Text("bullet".to_owned())),
+        ("self_contact_frequency".to_owned(), Value::Number(600.0)),
+    ]);
+    check("minitaur", o, 300, 1000);
+}

@@ -55,6 +55,25 @@ def _physics_step(m, targets) -> np.ndarray:
     return np.asarray(m._applied_motor_torque) * np.asarray(m._motor_direction)
 
 
+def settled_reference(held: bool = False, seconds: float = 0.5):
+    """The reference built (held 1 m up or on the ground) and settled for
+    `seconds` at all motors pi/2, for diagnostics that read its contacts: the
+    env (close it after), its `Minitaur`, the pybullet client, the robot's body
+    id, and its link indices by link name."""
+    env = make_reference(on_rack=held)
+    m = env.minitaur
+    p, q = m._pybullet_client, m.quadruped
+    links = {p.getJointInfo(q, j)[12].decode(): j for j in range(p.getNumJoints(q))}
+    for _ in range(round(seconds / env._time_step)):
+        _physics_step(m, [HALF_PI] * 8)
+    return env, m, p, q, links
+
+
+def chassis_links(links) -> set:
+    """The chassis' link indices (the base, -1, and the side rails)."""
+    return {-1} | {j for n, j in links.items() if n.startswith("chassis")}
+
+
 def reference_motor_step(motors, delta: float = 0.3, held: bool = True, before: float = 0.2, seconds: float = 0.2):
     env = make_reference(on_rack=held)
     m = env.minitaur

@@ -312,6 +312,7 @@ impl Minitaur {
                 RandomKey::RailClearance => robot.model.rail_clearance = v,
                 RandomKey::LinkFriction => robot.model.link_friction = v,
                 RandomKey::RailStick => robot.model.rail_stick = v,
+                RandomKey::RailBrakeTorque => robot.model.rail_brake_torque = v,
             }
         }
         (robot, ep)

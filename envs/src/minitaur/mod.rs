@@ -11,11 +11,13 @@
 //! * [`task`]: the speed profile, the reward and the random pushes.
 //! * [`info`]: the info row's layout and values.
 //! * [`schema`]: the env family and its config schema.
+//! * [`manifold`]: Bullet's persistent contact points, for the rail contact.
 //! * [`randomize`]: per-episode domain randomisation specs.
 
 pub mod env;
 pub mod info;
 pub mod leg;
+pub mod manifold;
 pub mod motor;
 pub mod randomize;
 pub mod robot;

@@ -13,7 +13,7 @@ pub(crate) const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisat
 
 /// The keys that may be randomised per episode, in the order their values
 /// are drawn from the episode's random stream.
-pub const RANDOMIZABLE: [&str; 13] = [
+pub const RANDOMIZABLE: [&str; 14] = [
     "friction",
     "mass_scale",
     "motor_strength",
@@ -27,6 +27,7 @@ pub const RANDOMIZABLE: [&str; 13] = [
     "rail_clearance",
     "link_friction",
     "rail_stick",
+    "rail_brake_torque",
 ];
 
 /// A key that may be randomised per episode, in [`RANDOMIZABLE`] order.
@@ -58,11 +59,13 @@ pub enum RandomKey {
     LinkFriction,
     /// `rail_stick`.
     RailStick,
+    /// `rail_brake_torque`.
+    RailBrakeTorque,
 }
 
 impl RandomKey {
     /// Every randomizable key, in draw order.
-    pub const ALL: [RandomKey; 13] = [
+    pub const ALL: [RandomKey; 14] = [
         RandomKey::Friction,
         RandomKey::MassScale,
         RandomKey::MotorStrength,
@@ -76,6 +79,7 @@ impl RandomKey {
         RandomKey::RailClearance,
         RandomKey::LinkFriction,
         RandomKey::RailStick,
+        RandomKey::RailBrakeTorque,
     ];
 
     /// The config key's name.

@@ -117,8 +117,28 @@ pub enum ChainLayout {
     Mirrored,
 }
 
+/// What engages [`ModelOptions::rail_stick`] (`rail_stick_trigger`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RailStickTrigger {
+    /// A physics step in which the upper link pushed on the chassis (a
+    /// non-zero contact impulse).
+    Push,
+    /// A step in which it touched the chassis (a contact point at most
+    /// [`RAIL_TOUCH`] apart, with or without force).
+    Touch,
+    /// A step in which one of its rail contact's persistent points
+    /// ([`ModelOptions::persistent_rail_contacts`]) has come closer along its
+    /// stored normal than when found: where Bullet's solver pushes on the
+    /// link, and the reference's hip sticks (`docs/fidelity.md`, session 24).
+    Stale,
+}
+
+/// The rail brake's velocity motor damping ([`ModelOptions::rail_brake_torque`]):
+/// high enough that, within its torque, the motor holds the hip still.
+const RAIL_BRAKE_DAMPING: f32 = 1.0e4;
+
 /// How close (m) an upper link and the chassis must be for
-/// [`ModelOptions::rail_stick_on_touch`] to count them as touching: 0.01 mm,
+/// [`RailStickTrigger::Touch`] to count them as touching: 0.01 mm,
 /// about the reference's coplanar rail faces' float noise (its links touch
 /// their plates at -0.003 to 0 mm, `docs/fidelity.md`, session 23).
 pub const RAIL_TOUCH: f32 = 1e-5;
@@ -177,8 +197,10 @@ pub struct ModelOptions {
     /// overlaps into intermittent 100-1,000 N impacts where rapier's
     /// compliant joints give a steady rub (`docs/fidelity.md`); a gap makes
     /// the rail meet a link only when the link swings toward it. 0 overlaps
-    /// plate and link by 0.038 mm (the unrolled boxes' centres below are
-    /// rounded); 0.000038 is the reference's coplanar geometry (session 23).
+    /// plate and link by 0.030 mm (the unrolled boxes' centres below are
+    /// rounded); 0.000030 makes them coplanar, and the fixed rail contact's
+    /// 0.000038 (session 23, which reckoned the overlap at 0.038 mm) leaves
+    /// them 8 um apart (rapier's distance there: 7.99e-6 m, session 24).
     pub rail_clearance: f64,
     /// Sprung feet: each lower link's ground contact is a small "shoe" body
     /// on a prismatic joint along the link, held by a spring of this
@@ -196,20 +218,33 @@ pub struct ModelOptions {
     /// hip within a step there), where rapier's compliant joints give a
     /// steady rub. 0: off.
     pub rail_stick: f64,
-    /// What engages [`ModelOptions::rail_stick`]: `false`, a step in which
-    /// the upper link pushed on the chassis (a non-zero contact impulse);
-    /// `true`, a step in which it touched the chassis (a contact point at
-    /// most [`RAIL_TOUCH`] apart, with or without force). With the
-    /// reference's rail geometry and no contact recycling the plates seldom
-    /// push, and the reference's braking comes in steps where they touch
-    /// (`docs/fidelity.md`, session 23).
-    pub rail_stick_on_touch: bool,
+    /// What engages [`ModelOptions::rail_stick`]. With the reference's rail
+    /// geometry and no contact recycling the plates seldom push; the
+    /// reference's braking comes where its links touch the plates (session
+    /// 23), on the ground, where Bullet's kept points have turned stale
+    /// (session 24).
+    pub rail_stick_trigger: RailStickTrigger,
     /// Friction coefficient of the chassis and upper-link colliders
     /// (PyBullet's default, 0.5; the reference multiplies two colliders'
     /// coefficients, so 0.25 between two links). The rail rub's friction
     /// brakes the back inboard hips; the reference's impacts make that
     /// braking larger than this model's steady rub does.
     pub link_friction: f64,
+    /// The rail contact kept as Bullet keeps contacts: points that persist
+    /// from step to step with their world-frame normals as found, refreshed
+    /// along those normals ([`super::manifold`]). Needs
+    /// [`ModelOptions::contact_recycling`] off (the hook runs where rapier
+    /// recomputes a pair). `false`: rapier's fresh contacts.
+    pub persistent_rail_contacts: bool,
+    /// In a physics step after one in which an upper link engaged the rails
+    /// (by [`ModelOptions::rail_stick_trigger`]), its hip joint brakes with up
+    /// to this torque (N m): a velocity motor at zero inside rapier's solver,
+    /// so the hip holds against its motor within the step, as the reference's
+    /// do where Bullet's stale rail points push (friction of 0.2 x 166-225 N
+    /// holds them at 0.0-0.3 rad/s, `docs/fidelity.md`, sessions 23-24).
+    /// [`ModelOptions::rail_stick`] instead removes velocity after the step,
+    /// which the motor gives back within the next. 0: off.
+    pub rail_brake_torque: f64,
 }
 
 /// A sprung foot's mass (kg), taken from its lower link's.
@@ -235,8 +270,10 @@ impl ModelOptions {
         foot_spring_stiffness: 0.0,
         foot_spring_damping: 10.0,
         rail_stick: 0.0,
-        rail_stick_on_touch: false,
+        rail_stick_trigger: RailStickTrigger::Push,
         link_friction: 0.5,
+        persistent_rail_contacts: false,
+        rail_brake_torque: 0.0,
     };
 }
 
@@ -258,8 +295,10 @@ impl Default for ModelOptions {
             foot_spring_stiffness: 0.0,
             foot_spring_damping: 10.0,
             rail_stick: 0.0,
-            rail_stick_on_touch: false,
+            rail_stick_trigger: RailStickTrigger::Push,
             link_friction: 0.5,
+            persistent_rail_contacts: false,
+            rail_brake_torque: 0.0,
         }
     }
 }
@@ -302,6 +341,8 @@ pub struct Robot {
     /// Upper bodies in motor order (leg * 2 + {0: L, 1: R}).
     uppers: [RigidBodyHandle; 8],
     lowers: [RigidBodyHandle; 8],
+    /// Hip joints in motor order.
+    hips: [ImpulseJointHandle; 8],
     /// With sprung feet, each lower link's shoe (else empty).
     shoes: Vec<RigidBodyHandle>,
     /// Whether motor i drives its leg's forward-pointing link.
@@ -311,6 +352,9 @@ pub struct Robot {
     config: RobotConfig,
     /// Set once rapier quarantined a body (its state went NaN or infinite).
     blown_up: bool,
+    /// With [`ModelOptions::persistent_rail_contacts`], the rail pairs'
+    /// stored points (the hook the world steps with).
+    rail_contacts: Option<super::manifold::PersistentRailContacts>,
 }
 
 impl std::fmt::Debug for Robot {
@@ -464,19 +508,27 @@ impl Robot {
                 }
             }
         }
-        for (half, offset, groups) in chassis_boxes {
+        let mut rails = Vec::new();
+        for (k, (half, offset, groups)) in chassis_boxes.into_iter().enumerate() {
             let c = ColliderBuilder::cuboid(half.x, half.y, half.z)
                 .translation(offset)
                 .density(0.0)
                 .friction(model.link_friction as f32)
                 .friction_combine_rule(combine)
                 .collision_groups(groups);
-            world.colliders.insert_with_parent(c, chassis, &mut world.bodies);
+            let handle = world.colliders.insert_with_parent(c, chassis, &mut world.bodies);
+            // The first three boxes are the base's; the rest are the rails' plates.
+            if k >= 3 {
+                rails.push(handle);
+            }
         }
+        let upper_hooks =
+            if model.persistent_rail_contacts { ActiveHooks::MODIFY_SOLVER_CONTACTS } else { ActiveHooks::empty() };
 
         let foot0 = leg::foot_of_pose(0.0, 0.0).expect("neutral pose is reachable");
         let mut uppers = [RigidBodyHandle::invalid(); 8];
         let mut lowers = [RigidBodyHandle::invalid(); 8];
+        let mut hips = [ImpulseJointHandle::invalid(); 8];
         let mut forward = [false; 8];
         let mut foot_anchor = [Vector::ZERO; 8];
         let sprung = model.foot_spring_stiffness > 0.0;
@@ -514,7 +566,8 @@ impl Robot {
                         .density(0.0)
                         .friction(model.link_friction as f32)
                         .friction_combine_rule(combine)
-                        .collision_groups(upper_groups);
+                        .collision_groups(upper_groups)
+                        .active_hooks(upper_hooks);
                     world.colliders.insert_with_parent(c, upper, &mut world.bodies);
                 }
                 let knee_local = Vector::new(dir * UPPER_LINK as f32, 0.0, 0.0);
@@ -591,7 +644,7 @@ impl Robot {
                     .local_anchor1(hip)
                     .local_anchor2(Vector::ZERO)
                     .contacts_enabled(model.self_collision);
-                world.impulse_joints.insert(chassis, upper, hip_joint, true);
+                hips[i] = world.impulse_joints.insert(chassis, upper, hip_joint, true);
                 let knee_joint = RevoluteJointBuilder::new(Vector::Y)
                     .local_anchor1(knee_local)
                     .local_anchor2(Vector::ZERO)
@@ -609,7 +662,20 @@ impl Robot {
                 .contacts_enabled(false);
             world.impulse_joints.insert(lowers[a], lowers[b], closure, true);
         }
-        Self { world, chassis, uppers, lowers, shoes, forward, foot_anchor, config, blown_up: false }
+        let rail_contacts = model.persistent_rail_contacts.then(|| super::manifold::PersistentRailContacts::new(rails));
+        Self {
+            world,
+            chassis,
+            uppers,
+            lowers,
+            hips,
+            shoes,
+            forward,
+            foot_anchor,
+            config,
+            blown_up: false,
+            rail_contacts,
+        }
     }
 
     /// Every body's handle, in [`body_names`] order: the chassis, the upper
@@ -778,7 +844,13 @@ impl Robot {
         if push != [0.0; 3] {
             chassis.apply_impulse(v(push[0] * dt, push[1] * dt, push[2] * dt), true);
         }
-        self.world.step();
+        if self.config.model.rail_brake_torque > 0.0 {
+            self.brake_hips_on_the_rails();
+        }
+        match &self.rail_contacts {
+            Some(hooks) => self.world.step_with_events(hooks, &()),
+            None => self.world.step(),
+        }
         if self.config.model.rail_stick > 0.0 {
             self.stick_hips_on_the_rails();
         }
@@ -789,26 +861,63 @@ impl Robot {
         torques
     }
 
-    /// [`ModelOptions::rail_stick`]: each upper body that pushed on (or,
-    /// with [`ModelOptions::rail_stick_on_touch`], touched) the chassis in
-    /// the last physics step loses that fraction of its hip's
-    /// relative angular velocity, the chassis taking the opposite impulse.
-    fn stick_hips_on_the_rails(&mut self) {
-        let mut touching = [false; 8];
-        let on_touch = self.config.model.rail_stick_on_touch;
+    /// Which hips' upper links engage the rails now, by
+    /// [`ModelOptions::rail_stick_trigger`]: pushed on or touched the chassis
+    /// in the last physics step, or hold a stale persistent point at the
+    /// bodies' current poses.
+    fn rail_engaged_hips(&self) -> [bool; 8] {
+        let mut engaged = [false; 8];
+        let trigger = self.config.model.rail_stick_trigger;
+        if trigger == RailStickTrigger::Stale {
+            if let Some(rails) = &self.rail_contacts {
+                for c in rails.stale_colliders(&self.world.bodies, &self.world.colliders) {
+                    let parent = self.world.colliders.get(c).and_then(Collider::parent);
+                    if let Some(u) = self.uppers.iter().position(|&h| Some(h) == parent) {
+                        engaged[u] = true;
+                    }
+                }
+            }
+            return engaged;
+        }
         for (a, b, _, pair) in self.robot_contact_pairs() {
-            let engaged = if on_touch {
+            let hit = if trigger == RailStickTrigger::Touch {
                 pair.manifolds().iter().flat_map(|m| m.points.iter()).any(|p| p.dist <= RAIL_TOUCH)
             } else {
                 pair.total_impulse_magnitude() > 0.0
             };
-            if engaged {
+            if hit {
                 match (a, b) {
-                    (0, u @ 1..=8) | (u @ 1..=8, 0) => touching[u - 1] = true,
+                    (0, u @ 1..=8) | (u @ 1..=8, 0) => engaged[u - 1] = true,
                     _ => {}
                 }
             }
         }
+        engaged
+    }
+
+    /// [`ModelOptions::rail_brake_torque`]: each engaged hip's joint gets a
+    /// velocity motor at zero, up to that torque, for the next physics step;
+    /// the others none.
+    fn brake_hips_on_the_rails(&mut self) {
+        let engaged = self.rail_engaged_hips();
+        let torque = self.config.model.rail_brake_torque as f32;
+        for (i, &h) in self.hips.iter().enumerate() {
+            if let Some(joint) = self.world.impulse_joints.get_mut(h, false) {
+                let cap = if engaged[i] { torque } else { 0.0 };
+                joint
+                    .data
+                    .set_motor_velocity(JointAxis::AngX, 0.0, RAIL_BRAKE_DAMPING)
+                    .set_motor_max_force(JointAxis::AngX, cap);
+            }
+        }
+    }
+
+    /// [`ModelOptions::rail_stick`]: each upper body that pushed on (or, by
+    /// [`ModelOptions::rail_stick_trigger`], touched, or holds a stale point
+    /// against) the chassis in the last physics step loses that fraction of its hip's
+    /// relative angular velocity, the chassis taking the opposite impulse.
+    fn stick_hips_on_the_rails(&mut self) {
+        let touching = self.rail_engaged_hips();
         let f = self.config.model.rail_stick as f32;
         let axis = self.hip_axis();
         let chassis = self.body(self.chassis);
@@ -845,7 +954,16 @@ impl Robot {
         let world = bincode::serde::encode_to_vec(&self.world, bincode::config::standard())
             .expect("a physics world always serialises");
         out.extend_from_slice(&world);
+        if let Some(rails) = &self.rail_contacts {
+            out.extend_from_slice(&rails.save());
+        }
         out
+    }
+
+    /// How many rail contact points [`ModelOptions::persistent_rail_contacts`]
+    /// keeps now (0 without it).
+    pub fn stored_rail_points(&self) -> usize {
+        self.rail_contacts.as_ref().map_or(0, super::manifold::PersistentRailContacts::stored_points)
     }
 
     /// Restores what [`Robot::save_world`] wrote into a robot built from the
@@ -859,8 +977,11 @@ impl Robot {
             b => return Err(format!("physics state flag {b} is neither 0 nor 1")),
         };
         let limits = bincode::config::standard().with_limit::<{ 64 << 20 }>();
-        let (world, used): (PhysicsWorld, usize) =
+        let (world, mut used): (PhysicsWorld, usize) =
             bincode::serde::decode_from_slice(rest, limits).map_err(|e| format!("physics state: {e}"))?;
+        if let Some(rails) = &self.rail_contacts {
+            used += rails.load(&rest[used..])?;
+        }
         if used != rest.len() {
             return Err(format!("physics state: {} unexpected trailing bytes", rest.len() - used));
         }

@@ -152,7 +152,7 @@ impl MinitaurKind {
                     ),
                     K::number(
                         "rail_clearance",
-                        "a gap (m) between each side rail's inner plate and the inboard upper links (the plates moved inboard): the reference's are coplanar, and its rigid chains turn sub-mm overlaps into intermittent impacts where this model's joints give a steady rub (docs/fidelity.md, session 21); 0 overlaps them by 0.038 mm (rounded box centres), 0.000038 is the reference's coplanar geometry (session 23)",
+                        "a gap (m) between each side rail's inner plate and the inboard upper links (the plates moved inboard): the reference's are coplanar, and its rigid chains turn sub-mm overlaps into intermittent impacts where this model's joints give a steady rub (docs/fidelity.md, session 21); 0 overlaps them by 0.030 mm (rounded box centres), 0.000030 makes them coplanar, 0.000038 (the fixed rail contact of session 23) leaves them 8 um apart (session 24)",
                         0.0,
                         0.0,
                         0.005,
@@ -174,11 +174,25 @@ impl MinitaurKind {
                         1.0,
                     )
                     .per_episode(),
+                    K::number(
+                        "rail_brake_torque",
+                        "in a physics step after one in which an upper link engaged the rails (by rail_stick_trigger), its hip joint brakes with up to this torque (N m; a velocity motor at zero inside the solver), so the hip holds against its motor within the step, as the reference's do where Bullet's stale rail points push (docs/fidelity.md, session 24); 0: off",
+                        0.0,
+                        0.0,
+                        20.0,
+                    )
+                    .per_episode(),
                     K::choice(
                         "rail_stick_trigger",
-                        "what engages rail_stick: push, a step in which an upper link pushed on the chassis; touch, a step in which it came within 0.01 mm of it, with or without force (the reference's braking comes where its links touch the plates, docs/fidelity.md, session 23)",
+                        "what engages rail_stick: push, a step in which an upper link pushed on the chassis; touch, a step in which it came within 0.01 mm of it, with or without force (the reference's braking comes where its links touch the plates, docs/fidelity.md, session 23); stale, a step in which one of its rail contact's persistent points (rail_manifold=bullet) has come closer along its stored normal than when found, where the reference's solver pushes and its hip sticks (session 24)",
                         "push",
-                        &["push", "touch"],
+                        &["push", "touch", "stale"],
+                    ),
+                    K::choice(
+                        "rail_manifold",
+                        "how the rail contact (upper links against the side rails' plates) keeps its points: fresh, rapier's contacts as found each step; bullet, as Bullet's persistent manifold keeps them (points that last from step to step with their world-frame normals as found, so a chassis that rolls turns a link's slide along its plate into a penetration): the reference's rail braking on the ground (docs/fidelity.md, session 24); bullet needs contact_recycling=false",
+                        "fresh",
+                        &["fresh", "bullet"],
                     ),
                     K::number(
                         "ground_contact_damping_ratio",
@@ -313,6 +327,7 @@ impl MinitaurKind {
                     K::number("randomize_rail_clearance", RANDOMIZE_DOC, 0.0, 0.0, 0.005),
                     K::number("randomize_link_friction", RANDOMIZE_DOC, 0.0, 0.0, 5.0),
                     K::number("randomize_rail_stick", RANDOMIZE_DOC, 0.0, 0.0, 1.0),
+                    K::number("randomize_rail_brake_torque", RANDOMIZE_DOC, 0.0, 0.0, 20.0),
                     K::integer(
                         "debug_blowup_at_step",
                         "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",

@@ -8,7 +8,7 @@ use pmtg_core::error::EnvError;
 
 use super::motor::Motor;
 use super::randomize::{RandomKey, Randomized, randomization};
-use super::robot::{ChainLayout, FootShape, ModelOptions, RobotConfig, SelfCollisionPairs};
+use super::robot::{ChainLayout, FootShape, ModelOptions, RailStickTrigger, RobotConfig, SelfCollisionPairs};
 use super::schema::MinitaurKind;
 use super::task::Task;
 
@@ -124,6 +124,18 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             ),
         ));
     }
+    if c.choice("rail_stick_trigger") == "stale" && c.choice("rail_manifold") != "bullet" {
+        return Err(invalid(
+            "rail_stick_trigger",
+            "stale engages where the rail contact's persistent points have turned stale; set rail_manifold=bullet with it".to_owned(),
+        ));
+    }
+    if c.choice("rail_manifold") == "bullet" && c.flag("contact_recycling") {
+        return Err(invalid(
+            "rail_manifold",
+            "bullet keeps the rail contact's points in a hook that runs where rapier recomputes a contact pair; set contact_recycling=false with it".to_owned(),
+        ));
+    }
     Ok(RobotConfig {
         physics_dt,
         solver_iterations: c.integer("solver_iterations") as usize,
@@ -155,8 +167,14 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             foot_spring_stiffness: c.number("foot_spring_stiffness"),
             foot_spring_damping: c.number("foot_spring_damping"),
             rail_stick: c.number("rail_stick"),
-            rail_stick_on_touch: c.choice("rail_stick_trigger") == "touch",
+            rail_stick_trigger: match c.choice("rail_stick_trigger") {
+                "touch" => RailStickTrigger::Touch,
+                "stale" => RailStickTrigger::Stale,
+                _ => RailStickTrigger::Push,
+            },
             link_friction: c.number("link_friction"),
+            persistent_rail_contacts: c.choice("rail_manifold") == "bullet",
+            rail_brake_torque: c.number("rail_brake_torque"),
         },
         ..RobotConfig::default()
     })

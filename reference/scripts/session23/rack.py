@@ -10,7 +10,6 @@ import numpy as np
 
 from pmtg_reference import experiments as X
 from pmtg_reference import ours
-from pmtg_reference.loader import make_reference
 from pmtg_reference.suite import TG_FILES
 
 args = sys.argv[1:]
@@ -30,10 +29,7 @@ def here(targets, held):
 
 
 def there(targets, held):
-    env = make_reference(on_rack=held)
-    m = env.minitaur
-    for _ in range(250):
-        X._physics_step(m, [X.HALF_PI] * 8)
+    env, m, _, _, _ = X.settled_reference(held)
     A, V, T = [], [], []
     for tg in targets:
         tq = [X._physics_step(m, list(tg)) for _ in range(5)]

@@ -9,7 +9,6 @@ import numpy as np
 
 from pmtg_reference import experiments as X
 from pmtg_reference import ours
-from pmtg_reference.loader import make_reference
 from pmtg_reference.suite import TG_FILES
 
 names = sys.argv[1:] or ["walk", "walk-s2"]
@@ -21,13 +20,8 @@ for name in names:
     t = ours.trace(config_file=TG_FILES[name], config={"pushes": False, "episode_seconds": SECONDS})
     targets = [r["targets"] for r in t["rows"]]
     for held in (True, False):
-        env = make_reference(on_rack=held)
-        m = env.minitaur
-        p, q = m._pybullet_client, m.quadruped
-        idx = {p.getJointInfo(q, j)[12].decode(): j for j in range(p.getNumJoints(q))}
-        chassis = {-1} | {j for n, j in idx.items() if n.startswith("chassis")}
-        for _ in range(250):
-            X._physics_step(m, [X.HALF_PI] * 8)
+        env, m, p, q, idx = X.settled_reference(held)
+        chassis = X.chassis_links(idx)
         rec = {k: [] for k in LINKS}
         before = np.array(m.GetTrueMotorVelocities())
         for tg in targets:

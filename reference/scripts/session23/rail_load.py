@@ -8,20 +8,14 @@ import numpy as np
 
 from pmtg_reference import experiments as X
 from pmtg_reference import ours
-from pmtg_reference.loader import make_reference
 from pmtg_reference.suite import TG_FILES
 
 names = sys.argv[1:] or ["walk-s2", "walk"]
 LEGS = {3: ("upper_leg_back_leftR_link", "back_left"), 6: ("upper_leg_back_rightL_link", "back_right")}
 for name in names:
     t = ours.trace(config_file=TG_FILES[name], config={"pushes": False, "episode_seconds": 10.0})
-    env = make_reference()
-    m = env.minitaur
-    p, q = m._pybullet_client, m.quadruped
-    idx = {p.getJointInfo(q, j)[12].decode(): j for j in range(p.getNumJoints(q))}
-    chassis = {-1} | {j for n, j in idx.items() if n.startswith("chassis")}
-    for _ in range(250):
-        X._physics_step(m, [X.HALF_PI] * 8)
+    env, m, p, q, idx = X.settled_reference()
+    chassis = X.chassis_links(idx)
     rows = {k: [] for k in LEGS}
     for r in t["rows"]:
         for _ in range(5):
