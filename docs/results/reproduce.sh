@@ -88,6 +88,13 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${PI[@]}" "${R[@]}" --out runs/fast-fixed-seed2
   # Attempt 17: attempt 16 with the rail braking engaged by a touch (rail_stick_trigger; docs/fidelity.md, session 23).
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" --config rail_stick_trigger=touch "${PI[@]}" --config sigma_ratio=0.25 "${R[@]}" --out runs/walk-touch-seed$s; done
+  # Session 24: attempt 18, attempt 16 with the rail points kept as Bullet keeps them and the hips braked where they
+  # turn stale, the brake's torque randomised (rail_manifold, rail_stick_trigger=stale, rail_brake_torque;
+  # docs/fidelity.md, session 24).
+  BUL=(--config rail_manifold=bullet --config rail_stick_trigger=stale)
+  R18=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=0:8)
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R18[@]}" --out runs/walk-bullet-seed$s; done
+  $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${BUL[@]}" "${PI[@]}" "${R18[@]}" --out runs/fast-bullet-seed2
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
