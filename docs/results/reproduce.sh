@@ -95,6 +95,10 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   R18=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=0:8)
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R18[@]}" --out runs/walk-bullet-seed$s; done
   $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${BUL[@]}" "${PI[@]}" "${R18[@]}" --out runs/fast-bullet-seed2
+  # Attempt 19: attempt 18's slow walk with the brake drawn from 4-12 N m (at 8 N m the model is as hard as the
+  # reference: scripts/session24/predict.py).
+  R19=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12)
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R19[@]}" --out runs/walk-brake12-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
