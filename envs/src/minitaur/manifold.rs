@@ -16,19 +16,20 @@
 //! The reference's rail plates and inboard upper links are coplanar boxes. In
 //! the air a point's stored normal stays right, the link slides along the
 //! plate, and the points carry no force. On the ground the chassis rolls and
-//! pitches (a tenth of a radian), so a point kept while the boxes are a hair
-//! apart measures the link's slide along a tilted normal: a penetration of a
+//! pitches (a tenth of a radian), so a point kept while the link slides
+//! measures that slide along a tilted normal: a penetration of a
 //! tenth of a millimetre, 100-1,000 N, and friction that stops the hip. That is
 //! the reference's rail braking, measured in `reference/scripts/session24/
 //! rail_manifold.py`: in its forced steps the manifold distance is -0.05 to
-//! -0.07 mm (p50) where a fresh query gives 0.0001 mm, with the stored normal
-//! 4-6 degrees off the fresh one; held in the air, 0.00 degrees and no force.
+//! -0.07 mm (p50) where a fresh query gives 0.003 mm or less, with the stored
+//! normal 3.5-6 degrees off the fresh one; held in the air, 0.00 degrees and no
+//! force.
 //!
 //! Here the same bookkeeping runs in a rapier contact-modification hook on the
 //! pairs of an upper link and a rail plate: rapier finds the fresh contacts
 //! (with contact recycling off, every step), the hook keeps Bullet's points and
 //! hands the solver those instead, with their distances along their stored
-//! normals.
+//! normals less their distances when found (see `Point::solver_distance`).
 
 use std::collections::BTreeMap;
 use std::sync::Mutex;
