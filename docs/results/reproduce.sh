@@ -99,6 +99,7 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # reference: scripts/session24/predict.py).
   R19=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12)
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R19[@]}" --out runs/walk-brake12-seed$s; done
+  $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${BUL[@]}" "${PI[@]}" "${R19[@]}" --out runs/fast-brake12-seed2
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
