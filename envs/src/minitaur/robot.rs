@@ -492,6 +492,8 @@ impl Robot {
             (Vector::new(0.085, 0.05, 0.025), Vector::new(0.0, 0.10, 0.0), base_groups),
             (Vector::new(0.085, 0.05, 0.025), Vector::new(0.0, -0.10, 0.0), base_groups),
         ];
+        // The base's boxes come first; the rails' plates follow.
+        let base_boxes = chassis_boxes.len();
         if model.self_collision {
             // The rails' plates, unrolled (the reference rolls rails and hip
             // axes alike by 5 degrees, so plate and upper link stay parallel
@@ -517,8 +519,7 @@ impl Robot {
                 .friction_combine_rule(combine)
                 .collision_groups(groups);
             let handle = world.colliders.insert_with_parent(c, chassis, &mut world.bodies);
-            // The first three boxes are the base's; the rest are the rails' plates.
-            if k >= 3 {
+            if k >= base_boxes {
                 rails.push(handle);
             }
         }
