@@ -100,6 +100,8 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   R19=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12)
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R19[@]}" --out runs/walk-brake12-seed$s; done
   $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${BUL[@]}" "${PI[@]}" "${R19[@]}" --out runs/fast-brake12-seed2
+  # Session 25: attempt 19's slow walk on fresh seeds 4-6 (does 2 of 3 seeds transferring hold?), fixed before results.
+  for s in 4 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R19[@]}" --out runs/walk-brake12-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
