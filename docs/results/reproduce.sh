@@ -102,6 +102,11 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${BUL[@]}" "${PI[@]}" "${R19[@]}" --out runs/fast-brake12-seed2
   # Session 25: attempt 19's slow walk on fresh seeds 4-6 (does 2 of 3 seeds transferring hold?), fixed before results.
   for s in 4 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R19[@]}" --out runs/walk-brake12-seed$s; done
+  # Attempt 20: attempt 19's fast walk with the depth at which a stale rail point engages drawn from 1-5 um too
+  # (rail_stale_depth): 1 um matches the reference's share of forced steps in walk-s2, 5 um in the fast TG, and no one
+  # depth matches both (reference/scripts/session25/rail_engaged.py, rail_approach.py; docs/fidelity.md, session 25).
+  R20=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_depth=0.000001:0.000005)
+  $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${BUL[@]}" "${PI[@]}" "${R20[@]}" --out runs/fast-depth-seed2
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
