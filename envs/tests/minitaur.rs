@@ -724,6 +724,40 @@ fn the_stale_rail_brake_holds_the_hips_on_the_ground_and_not_in_the_air() {
     assert!(stuck < 0.8 * free, "braked, the hips still turn at {stuck:.2} rad/s against {free:.2}");
 }
 
+/// Over `seconds` of the walk on the ground: the share of control steps
+/// after which a back inboard hip engages the rails.
+fn ground_rail_engaged(pairs: &[(&str, Value)], seconds: f64) -> f64 {
+    let mut pairs = pairs.to_vec();
+    pairs.push(no_pushes());
+    let (mut env, mut rng, mut obs, mut info) = minitaur_at_reset(&pairs);
+    let steps = (seconds / 0.01).round() as usize;
+    let mut engaged = 0usize;
+    for _ in 0..steps {
+        env.step(&walk_action(), &mut rng, &mut obs, &mut info);
+        let e = env.robot().rail_engaged_hips();
+        engaged += usize::from(e[3] || e[6]);
+    }
+    engaged as f64 / steps as f64
+}
+
+#[test]
+fn a_deeper_stale_depth_engages_the_rails_less_often() {
+    // The reference's kept rail points carry force only from 5-10 um deep
+    // (docs/fidelity.md, session 25): rail_stale_depth sets where the stale
+    // trigger engages, and at its bound (0.1 mm) a point never gets there.
+    let at = |depth: f64| {
+        let mut pairs = bullet_rails("bullet", 30.0);
+        pairs.push(("rail_stick_trigger", Value::Text("stale".to_owned())));
+        pairs.push(("rail_stale_depth", Value::Number(depth)));
+        ground_rail_engaged(&pairs, 3.0)
+    };
+    let (shallow, deep, never) = (at(1e-6), at(8e-6), at(1e-4));
+    eprintln!("engaged after a control step: {shallow:.2} at 1 um, {deep:.2} at 8 um, {never:.2} at 0.1 mm");
+    assert!(shallow > 0.05, "at 1 um the back inboard hips engage after only {shallow:.2} of steps");
+    assert!(deep < 0.8 * shallow, "at 8 um they engage after {deep:.2} of steps against {shallow:.2} at 1 um");
+    assert!(never < 0.25 * shallow, "at 0.1 mm they engage after {never:.2} of steps");
+}
+
 #[test]
 fn the_stale_trigger_needs_bullet_rail_contacts() {
     let kind = MinitaurKind::new();

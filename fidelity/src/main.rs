@@ -9,7 +9,8 @@
 //!   position, roll, pitch and fall flag.
 //! * `replay`: given motor targets per control step (a JSON list of 8-vectors
 //!   on standard input), the robot alone (no env, no pushes), chassis held or
-//!   free, every control step's motor angles, velocities and torques.
+//!   free, every control step's motor angles, velocities and torques, contacts,
+//!   and the share of its physics steps each hip engaged the rails in.
 //!
 //! Every command takes the env's config keys (`--set key=value`, repeatable;
 //! `--config-file` with an `[env]` table, as `pmtg-ars` writes them), so the
@@ -305,7 +306,11 @@ fn replay(c: &Config, held: bool, settle: f64) -> Result<Json, String> {
     let mut rows = Vec::with_capacity(targets.len());
     for t in &targets {
         let mut tau = [0.0; 8];
+        let mut engaged = [0.0; 8];
         for _ in 0..repeat {
+            for (e, on) in engaged.iter_mut().zip(robot.rail_engaged_hips()) {
+                *e += f64::from(u8::from(on)) / repeat as f64;
+            }
             let s = robot.step(t, None, [0.0; 3]);
             for (a, b) in tau.iter_mut().zip(s) {
                 *a += b / repeat as f64;
@@ -314,7 +319,8 @@ fn replay(c: &Config, held: bool, settle: f64) -> Result<Json, String> {
         let vel: Vec<f64> = (0..8).map(|i| robot.motor_velocity(i)).collect();
         rows.push(json!({"motor_angles": robot.motor_angles(), "motor_velocities": vel, "torques": tau,
             "imu": robot.imu(), "base": robot.base_position(), "ground_forces": robot.ground_normal_forces(),
-            "self_contact_force": robot.self_contact_force(), "self_contacts": robot.self_contacts()}));
+            "self_contact_force": robot.self_contact_force(), "self_contacts": robot.self_contacts(),
+            "rail_engaged": engaged}));
     }
     Ok(json!({"dt": dt, "action_repeat": repeat, "held": held, "rows": rows}))
 }

@@ -313,6 +313,7 @@ impl Minitaur {
                 RandomKey::LinkFriction => robot.model.link_friction = v,
                 RandomKey::RailStick => robot.model.rail_stick = v,
                 RandomKey::RailBrakeTorque => robot.model.rail_brake_torque = v,
+                RandomKey::RailStaleDepth => robot.model.rail_stale_depth = v,
             }
         }
         (robot, ep)

@@ -52,10 +52,10 @@ const MAX_POINTS: usize = 4;
 /// plates, in the fixed rail contact (`rail_clearance=0.000038`), sit 8 um
 /// from the links (`RAIL_TOUCH` in [`super::robot`] is the same 10 um).
 pub const FOUND_WITHIN: f32 = 1e-5;
-/// How much closer (m) than found along its stored normal a point must be to
-/// count as stale ([`PersistentRailContacts::stale_colliders`]): 1 um, above
-/// f32 noise at these coordinates (0.01 um).
-pub const STALE_DEPTH: f32 = 1e-6;
+/// The default of how much closer (m) than found along its stored normal a
+/// point must be to count as stale ([`PersistentRailContacts::stale_colliders`];
+/// `rail_stale_depth`): 1 um, above f32 noise at these coordinates (0.01 um).
+pub const STALE_DEPTH: f64 = 1e-6;
 
 /// One stored contact point.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -140,10 +140,10 @@ impl PersistentRailContacts {
     }
 
     /// The upper links' colliders (the pairs' non-rail sides) whose pair holds
-    /// a point at least [`STALE_DEPTH`] closer along its stored normal than
-    /// when found, at the bodies' current poses: where Bullet's solver would
-    /// push on the link.
-    pub fn stale_colliders(&self, bodies: &RigidBodySet, colliders: &ColliderSet) -> Vec<ColliderHandle> {
+    /// a point more than `depth` (m) closer along its stored normal than when
+    /// found, at the bodies' current poses: where Bullet's solver would push
+    /// on the link.
+    pub fn stale_colliders(&self, bodies: &RigidBodySet, colliders: &ColliderSet, depth: f32) -> Vec<ColliderHandle> {
         let pose = |c: ColliderHandle| {
             let body = colliders.get(c)?.parent()?;
             Some(*bodies.get(body)?.position())
@@ -152,7 +152,7 @@ impl PersistentRailContacts {
         for (&k, points) in self.lock().iter() {
             let (c1, c2) = (ColliderHandle::from_raw_parts(k[0], k[1]), ColliderHandle::from_raw_parts(k[2], k[3]));
             let (Some(pose1), Some(pose2)) = (pose(c1), pose(c2)) else { continue };
-            if points.iter().any(|p| p.solver_distance(&pose1, &pose2) < -STALE_DEPTH) {
+            if points.iter().any(|p| p.solver_distance(&pose1, &pose2) < -depth) {
                 out.push(if self.rails.contains(&c1) { c2 } else { c1 });
             }
         }

@@ -13,7 +13,7 @@ pub(crate) const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisat
 
 /// The keys that may be randomised per episode, in the order their values
 /// are drawn from the episode's random stream.
-pub const RANDOMIZABLE: [&str; 14] = [
+pub const RANDOMIZABLE: [&str; 15] = [
     "friction",
     "mass_scale",
     "motor_strength",
@@ -28,6 +28,7 @@ pub const RANDOMIZABLE: [&str; 14] = [
     "link_friction",
     "rail_stick",
     "rail_brake_torque",
+    "rail_stale_depth",
 ];
 
 /// A key that may be randomised per episode, in [`RANDOMIZABLE`] order.
@@ -61,11 +62,13 @@ pub enum RandomKey {
     RailStick,
     /// `rail_brake_torque`.
     RailBrakeTorque,
+    /// `rail_stale_depth`.
+    RailStaleDepth,
 }
 
 impl RandomKey {
     /// Every randomizable key, in draw order.
-    pub const ALL: [RandomKey; 14] = [
+    pub const ALL: [RandomKey; 15] = [
         RandomKey::Friction,
         RandomKey::MassScale,
         RandomKey::MotorStrength,
@@ -80,6 +83,7 @@ impl RandomKey {
         RandomKey::LinkFriction,
         RandomKey::RailStick,
         RandomKey::RailBrakeTorque,
+        RandomKey::RailStaleDepth,
     ];
 
     /// The config key's name.

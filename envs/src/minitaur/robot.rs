@@ -245,6 +245,12 @@ pub struct ModelOptions {
     /// [`ModelOptions::rail_stick`] instead removes velocity after the step,
     /// which the motor gives back within the next. 0: off.
     pub rail_brake_torque: f64,
+    /// How much closer (m) than when found, along its stored normal, a
+    /// persistent rail point must be to engage the hip by
+    /// [`RailStickTrigger::Stale`]. In the reference a kept point carries
+    /// force from 5-10 um deep and never above 5 um (its points are found
+    /// about 2 um deep; `reference/scripts/session25/rail_approach.py`).
+    pub rail_stale_depth: f64,
 }
 
 /// A sprung foot's mass (kg), taken from its lower link's.
@@ -274,6 +280,7 @@ impl ModelOptions {
         link_friction: 0.5,
         persistent_rail_contacts: false,
         rail_brake_torque: 0.0,
+        rail_stale_depth: super::manifold::STALE_DEPTH,
     };
 }
 
@@ -299,6 +306,7 @@ impl Default for ModelOptions {
             link_friction: 0.5,
             persistent_rail_contacts: false,
             rail_brake_torque: 0.0,
+            rail_stale_depth: super::manifold::STALE_DEPTH,
         }
     }
 }
@@ -865,13 +873,18 @@ impl Robot {
     /// Which hips' upper links engage the rails now, by
     /// [`ModelOptions::rail_stick_trigger`]: pushed on or touched the chassis
     /// in the last physics step, or hold a stale persistent point at the
-    /// bodies' current poses.
-    fn rail_engaged_hips(&self) -> [bool; 8] {
+    /// bodies' current poses. Indexed by motor; what the brake and the stick
+    /// act on in the next physics step (public for the fidelity diagnostics).
+    pub fn rail_engaged_hips(&self) -> [bool; 8] {
         let mut engaged = [false; 8];
         let trigger = self.config.model.rail_stick_trigger;
         if trigger == RailStickTrigger::Stale {
             if let Some(rails) = &self.rail_contacts {
-                for c in rails.stale_colliders(&self.world.bodies, &self.world.colliders) {
+                for c in rails.stale_colliders(
+                    &self.world.bodies,
+                    &self.world.colliders,
+                    self.config.model.rail_stale_depth as f32,
+                ) {
                     let parent = self.world.colliders.get(c).and_then(Collider::parent);
                     if let Some(u) = self.uppers.iter().position(|&h| Some(h) == parent) {
                         engaged[u] = true;

@@ -188,6 +188,14 @@ impl MinitaurKind {
                         "push",
                         &["push", "touch", "stale"],
                     ),
+                    K::number(
+                        "rail_stale_depth",
+                        "with rail_stick_trigger=stale, how much closer (m) than when found, along its stored normal, a persistent rail point must be to engage its hip: the reference's kept points carry force from 5-10 um deep and never above 5 um (docs/fidelity.md, session 25)",
+                        super::manifold::STALE_DEPTH,
+                        0.0,
+                        1e-4,
+                    )
+                    .per_episode(),
                     K::choice(
                         "rail_manifold",
                         "how the rail contact (upper links against the side rails' plates) keeps its points: fresh, rapier's contacts as found each step; bullet, as Bullet's persistent manifold keeps them (points that last from step to step with their world-frame normals as found, so a chassis that rolls turns a link's slide along its plate into a penetration): the reference's rail braking on the ground (docs/fidelity.md, session 24); bullet needs contact_recycling=false",
@@ -328,6 +336,7 @@ impl MinitaurKind {
                     K::number("randomize_link_friction", RANDOMIZE_DOC, 0.0, 0.0, 5.0),
                     K::number("randomize_rail_stick", RANDOMIZE_DOC, 0.0, 0.0, 1.0),
                     K::number("randomize_rail_brake_torque", RANDOMIZE_DOC, 0.0, 0.0, 20.0),
+                    K::number("randomize_rail_stale_depth", RANDOMIZE_DOC, 0.0, 0.0, 1e-4),
                     K::integer(
                         "debug_blowup_at_step",
                         "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",

@@ -175,6 +175,7 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             link_friction: c.number("link_friction"),
             persistent_rail_contacts: c.choice("rail_manifold") == "bullet",
             rail_brake_torque: c.number("rail_brake_torque"),
+            rail_stale_depth: c.number("rail_stale_depth"),
         },
         ..RobotConfig::default()
     })
