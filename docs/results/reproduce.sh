@@ -107,6 +107,9 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # depth matches both (reference/scripts/session25/rail_engaged.py, rail_approach.py; docs/fidelity.md, session 25).
   R20=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_depth=0.000001:0.000005)
   $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${BUL[@]}" "${PI[@]}" "${R20[@]}" --out runs/fast-depth-seed2
+  # Attempt 21: attempt 19's slow walk with the heading observed (yaw_observation): in the reference its episodes that
+  # miss the bar end turned further (|yaw| median 1.03 rad against 0.64; reference/scripts/session25/yaw.py).
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${PI[@]}" --config yaw_observation=true --config sigma_ratio=0.25 "${R19[@]}" --out runs/walk-yaw-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then

@@ -724,6 +724,33 @@ fn the_stale_rail_brake_holds_the_hips_on_the_ground_and_not_in_the_air() {
     assert!(stuck < 0.8 * free, "braked, the hips still turn at {stuck:.2} rad/s against {free:.2}");
 }
 
+#[test]
+fn the_yaw_observation_ends_the_observation_with_the_chassis_heading() {
+    // yaw_observation appends the heading after every other element
+    // (docs/fidelity.md, session 25), as the reference mirror does.
+    let base =
+        [no_pushes(), ("speed_observation_tau", Value::Number(0.3)), ("speed_integral_limit", Value::Number(0.3))];
+    let (plain, ..) = minitaur_at_reset(&base);
+    let mut pairs = base.to_vec();
+    pairs.push(("yaw_observation", Value::Flag(true)));
+    let (mut env, mut rng, mut obs, mut info) = minitaur_at_reset(&pairs);
+    let (dim, plain_dim) = (env.spec().observation.dim(), plain.spec().observation.dim());
+    assert_eq!(dim, plain_dim + 1);
+    assert_eq!(env.spec().observation.element_names.last().map(String::as_str), Some("yaw"));
+    assert_eq!(env.spec().observation.element_names[..plain_dim], plain.spec().observation.element_names[..]);
+    let mut turned = 0.0f32;
+    for _ in 0..300 {
+        // A swing offset on one side's legs turns the robot.
+        let mut a = walk_action();
+        a[0] = 0.1;
+        a[2] = 0.1;
+        env.step(&a, &mut rng, &mut obs, &mut info);
+        assert_eq!(obs[dim - 1], env.robot().yaw() as f32);
+        turned = turned.max(obs[dim - 1].abs());
+    }
+    assert!(turned > 0.01, "the heading never moved ({turned} rad)");
+}
+
 /// Over `seconds` of the walk on the ground: the share of control steps
 /// after which a back inboard hip engages the rails.
 fn ground_rail_engaged(pairs: &[(&str, Value)], seconds: f64) -> f64 {

@@ -52,7 +52,7 @@ DEFAULTS = {
     "tg_nominal_frequency": 2.690551, "tg_nominal_amplitude": 0.325257, "tg_nominal_height": -0.070604,
     "tg_swing_center": -0.044927, "tg_extension_amplitude": 0.27403, "tg_extension_difference": -0.08746,
     "tg_swing_fraction": 0.166293, "kp": 1.0, "kd": 0.02, "speed_observation_tau": 0.0,
-    "self_contact_cost": 0.0, "speed_integral_limit": 0.0,
+    "self_contact_cost": 0.0, "speed_integral_limit": 0.0, "yaw_observation": False,
 }
 
 
@@ -320,6 +320,11 @@ class MirrorEnv:
             obs.append(self.speed_integral)
             low.append(-b)
             high.append(b)
+        if self.c["yaw_observation"]:
+            # yaw: the chassis' heading about world z, undelayed (robot.rs, Robot::yaw).
+            obs.append(self.heading())
+            low.append(-math.pi)
+            high.append(math.pi)
         return np.array([min(max(o, lo), hi) for o, lo, hi in zip(obs, low, high)], dtype=np.float32)
 
     def _physics_step(self, targets, push) -> None:
@@ -381,6 +386,11 @@ class MirrorEnv:
                 "yaw": self.env._pybullet_client.getEulerFromQuaternion(q)[2], "u": u}
         truncated = self.steps >= self.max_steps and not fell
         return obs, reward, fell, truncated, info
+
+    def heading(self) -> float:
+        """The chassis' x axis' angle about world z (rad, 0 facing +x)."""
+        m = self.env._pybullet_client.getMatrixFromQuaternion(self.env.minitaur.GetTrueBaseOrientation())
+        return math.atan2(m[3], m[0])
 
     def self_contact_force(self) -> float:
         """Summed normal force (N) of the robot's contacts with itself after

@@ -192,6 +192,28 @@ def test_the_mirror_observes_the_clamped_speed_error_integral_as_the_env_does():
     assert clamped > 10 and behind > 10, (clamped, behind)
 
 
+def test_the_mirror_observes_the_heading_last_as_the_env_does():
+    """`yaw_observation` appends yaw, the chassis' heading about world z
+    (robot.rs' Robot::yaw: the body x axis' angle), after every other element."""
+    env = mirror.MirrorEnv({"pushes": False, "episode_seconds": 3.0, "speed_integral_limit": 0.3,
+                            "yaw_observation": True})
+    obs = env.reset(0)
+    assert len(obs) == 9 and abs(float(obs[8])) < 0.01
+    turned = 0.0
+    for _ in range(250):
+        a = np.zeros(11, dtype=np.float32)
+        a[0] = a[2] = 0.1
+        obs, _, term, trunc, info = env.step(a)
+        assert abs(float(obs[8]) - env.heading()) < 1e-6
+        # the heading and pybullet's Euler yaw agree while the chassis is nearly level
+        assert abs(float(obs[8]) - info["yaw"]) < 0.05
+        turned = max(turned, abs(float(obs[8])))
+        if term or trunc:
+            break
+    env.close()
+    assert turned > 0.01, turned
+
+
 def test_the_mirror_takes_the_self_contact_cost_off_the_reward_as_the_env_does():
     """`self_contact_cost` > 0 (a training term, env.rs): each step's reward
     loses that much per newton of the robot's contacts with itself after the

@@ -22,7 +22,9 @@
 //! is on) in `speed_error_integral`: `I += (v_T - v) control_dt` once per
 //! control step, clamped to the limit, 0 at reset (how far, in m, the robot
 //! is behind the target's distance): a linear policy on it and the speeds is
-//! a PI speed controller.
+//! a PI speed controller. With `yaw_observation` the observation ends (after
+//! all of those) in `yaw`, the chassis' heading about world z (rad, 0 facing
+//! +x), undelayed and noise-free.
 //!
 //! Target speed: 0 until `ramp_up_start`, linear to `v_max` at `ramp_up_end`,
 //! held until `ramp_down_start`, linear to 0 at `ramp_down_end`, then 0 (the
@@ -212,6 +214,10 @@ impl Minitaur {
             let b = s.speed_integral_limit as f32;
             observation.extend(&TensorSpec::from_elements("speed_integral", &[("speed_error_integral", -b, b)]));
         }
+        if s.yaw_observation {
+            let pi = std::f32::consts::PI;
+            observation.extend(&TensorSpec::from_elements("heading", &[("yaw", -pi, pi)]));
+        }
         let info_keys = info::info_keys(s.poses, &s.randomize);
         let spec = EnvSpec { observation, action, info_keys, max_episode_steps: max_steps, control_dt };
         Ok(Plan { s, layer, spec, max_steps })
@@ -261,6 +267,10 @@ impl Minitaur {
             self.layer.write_phase(&mut obs[5..7]);
         }
         let mut tail = obs.len();
+        if self.s.yaw_observation {
+            tail -= 1;
+            obs[tail] = self.robot.yaw() as f32;
+        }
         if self.s.speed_integral_limit > 0.0 {
             tail -= 1;
             obs[tail] = self.speed_integral as f32;

@@ -260,6 +260,11 @@ impl MinitaurKind {
                         0.0,
                         10.0,
                     ),
+                    K::flag(
+                        "yaw_observation",
+                        "observe the heading: appends yaw, the chassis' heading about world z (rad, 0 at +x, the way the reward's speed is measured; -pi..pi), after every other element, undelayed and noise-free; a policy that sees it can hold its course, where the paper's observation leaves a turning robot blind to it (docs/fidelity.md, session 25); off: the paper's observation",
+                        false,
+                    ),
                     K::number(
                         "self_contact_cost",
                         "a training term: the reward minus this many per newton of the link-link contact force at the control step's last physics step (the info's self_contact_force), so a gait that leans on the side rails pays for it; 0: the paper's reward",

@@ -40,6 +40,8 @@ pub(crate) struct Settings {
     pub speed_tau: f64,
     /// Bound (m) of the observed speed-error integral; 0: not observed.
     pub speed_integral_limit: f64,
+    /// The chassis' heading is observed (last).
+    pub yaw_observation: bool,
     /// Fallen below this chassis height (m).
     pub fall_height: f64,
     /// Settling time at the neutral pose before each episode (s).
@@ -79,6 +81,7 @@ impl Settings {
             shake: [c.number("shake_roll_torque"), c.number("shake_pitch_torque"), c.number("surge_force")],
             speed_tau: c.number("speed_observation_tau"),
             speed_integral_limit: c.number("speed_integral_limit"),
+            yaw_observation: c.flag("yaw_observation"),
             fall_height: c.number("fall_height"),
             settle: c.number("settle_seconds"),
             poses: c.flag("info_body_poses"),
