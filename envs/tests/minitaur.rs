@@ -642,26 +642,43 @@ fn bullet_rails(manifold: &str, frequency: f64) -> Vec<(&'static str, Value)> {
     ]
 }
 
+/// `seconds` of the walk on the ground without pushes, `each` called on the
+/// robot after every control step; returns the number of steps.
+fn walk_on_ground(pairs: &[(&str, Value)], seconds: f64, mut each: impl FnMut(&Robot)) -> usize {
+    let mut pairs = pairs.to_vec();
+    pairs.push(no_pushes());
+    let (mut env, mut rng, mut obs, mut info) = minitaur_at_reset(&pairs);
+    let steps = (seconds / 0.01).round() as usize;
+    for _ in 0..steps {
+        env.step(&walk_action(), &mut rng, &mut obs, &mut info);
+        each(env.robot());
+    }
+    steps
+}
+
 /// Over `seconds` of the walk on the ground: the share of control steps in
 /// which a back inboard upper link pushed on the chassis with over 1 N, and the
 /// back inboard hips' mean |speed| (rad/s).
 fn ground_rail_push(pairs: &[(&str, Value)], seconds: f64) -> (f64, f64) {
-    let mut pairs = pairs.to_vec();
-    pairs.push(no_pushes());
-    let (mut env, mut rng, mut obs, mut info) = minitaur_at_reset(&pairs);
-    let (mut pushed, mut speed, mut n) = (0usize, 0.0, 0usize);
-    for _ in 0..(seconds / 0.01).round() as usize {
-        env.step(&walk_action(), &mut rng, &mut obs, &mut info);
-        let r = env.robot();
+    let (mut pushed, mut speed) = (0usize, 0.0);
+    let n = walk_on_ground(pairs, seconds, |r| {
         pushed += usize::from(r.self_contacts().iter().any(|(a, b, f, _, _)| {
             *f > 1.0
                 && (a == "chassis" || b == "chassis")
                 && [a, b].iter().any(|l| l.ends_with("back_left_R") || l.ends_with("back_right_L"))
         }));
         speed += r.motor_velocity(3).abs() + r.motor_velocity(6).abs();
-        n += 1;
-    }
+    });
     (pushed as f64 / n as f64, speed / (2 * n) as f64)
+}
+
+/// Bullet's rail points (the rail contact at 30 Hz) with the stale trigger,
+/// and one more key.
+fn stale_rails(key: &'static str, value: f64) -> Vec<(&'static str, Value)> {
+    let mut pairs = bullet_rails("bullet", 30.0);
+    pairs.push(("rail_stick_trigger", Value::Text("stale".to_owned())));
+    pairs.push((key, Value::Number(value)));
+    pairs
 }
 
 #[test]
@@ -705,12 +722,7 @@ fn the_stale_rail_brake_holds_the_hips_on_the_ground_and_not_in_the_air() {
     // rail_brake_torque engaged by Bullet's stale rail points: the reference's
     // hips stick in its forced steps (0.0-0.3 rad/s) on the ground, and held in
     // the air swing like the other chains (docs/fidelity.md, session 24).
-    let braked = |torque: f64| {
-        let mut pairs = bullet_rails("bullet", 30.0);
-        pairs.push(("rail_stick_trigger", Value::Text("stale".to_owned())));
-        pairs.push(("rail_brake_torque", Value::Number(torque)));
-        pairs
-    };
+    let braked = |torque: f64| stale_rails("rail_brake_torque", torque);
     let (held, _) = held_sweep(&braked(8.0), 3.0);
     let outboard = held[0].max(held[1]).max(held[4]).max(held[5]);
     for m in [3, 6] {
@@ -754,16 +766,11 @@ fn the_yaw_observation_ends_the_observation_with_the_chassis_heading() {
 /// Over `seconds` of the walk on the ground: the share of control steps
 /// after which a back inboard hip engages the rails.
 fn ground_rail_engaged(pairs: &[(&str, Value)], seconds: f64) -> f64 {
-    let mut pairs = pairs.to_vec();
-    pairs.push(no_pushes());
-    let (mut env, mut rng, mut obs, mut info) = minitaur_at_reset(&pairs);
-    let steps = (seconds / 0.01).round() as usize;
     let mut engaged = 0usize;
-    for _ in 0..steps {
-        env.step(&walk_action(), &mut rng, &mut obs, &mut info);
-        let e = env.robot().rail_engaged_hips();
+    let steps = walk_on_ground(pairs, seconds, |r| {
+        let e = r.rail_engaged_hips();
         engaged += usize::from(e[3] || e[6]);
-    }
+    });
     engaged as f64 / steps as f64
 }
 
@@ -772,12 +779,7 @@ fn a_deeper_stale_depth_engages_the_rails_less_often() {
     // The reference's kept rail points carry force only from 5-10 um deep
     // (docs/fidelity.md, session 25): rail_stale_depth sets where the stale
     // trigger engages, and at its bound (0.1 mm) a point never gets there.
-    let at = |depth: f64| {
-        let mut pairs = bullet_rails("bullet", 30.0);
-        pairs.push(("rail_stick_trigger", Value::Text("stale".to_owned())));
-        pairs.push(("rail_stale_depth", Value::Number(depth)));
-        ground_rail_engaged(&pairs, 3.0)
-    };
+    let at = |depth: f64| ground_rail_engaged(&stale_rails("rail_stale_depth", depth), 3.0);
     let (shallow, deep, never) = (at(1e-6), at(8e-6), at(1e-4));
     eprintln!("engaged after a control step: {shallow:.2} at 1 um, {deep:.2} at 8 um, {never:.2} at 0.1 mm");
     assert!(shallow > 0.05, "at 1 um the back inboard hips engage after only {shallow:.2} of steps");

@@ -111,14 +111,19 @@ def ars_binary() -> str:
     return ours.built_binary("pmtg-ars", "PMTG_ARS_BIN")
 
 
-def here(policy: Path, seed: int, config=()) -> dict:
+def eval_summary(policy: Path, seed: int, config=()) -> dict:
+    """`pmtg-ars eval`'s summary.json of one pushed episode here."""
     with tempfile.TemporaryDirectory() as d:
         cmd = [ars_binary(), "eval", "--policy", str(policy), "--seed", str(seed), "--pushes", "true",
                "--summary-only", "--out", d]
         for kv in config:
             cmd += ["--config", kv]
         subprocess.run(cmd, check=True, capture_output=True, text=True)
-        s = json.loads((Path(d) / "summary.json").read_text())
+        return json.loads((Path(d) / "summary.json").read_text())
+
+
+def here(policy: Path, seed: int, config=()) -> dict:
+    s = eval_summary(policy, seed, config)
     return {"fell": s["fell"], "speed_error": s["mean_abs_speed_error"], "return": s["ret"], "steps": s["steps"]}
 
 

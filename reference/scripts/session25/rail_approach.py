@@ -18,11 +18,6 @@ SKIP = 500
 PAIRS = {3: ("upper_leg_back_leftR_link", "chassis_left"), 6: ("upper_leg_back_rightL_link", "chassis_right")}
 
 
-def point_velocity(p, q, link, at):
-    s = p.getLinkState(q, link, computeLinkVelocity=1)
-    return np.array(s[6]) + np.cross(np.array(s[7]), np.array(at) - np.array(s[0]))
-
-
 for name in names:
     t = ours.trace(config_file=TG_FILES[name], config={"pushes": False, "episode_seconds": 10.0})
     targets = [r["targets"] for r in t["rows"]]

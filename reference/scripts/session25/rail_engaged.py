@@ -1,7 +1,7 @@
 # Session 25 diagnostic (docs/fidelity.md): how often this project's rail braking engages, per physics step, over a
 # TG's 10 s replay on the ground and held 1 m up (`pmtg-fidelity replay`, its `rail_engaged` shares), for the back
 # inboard hips (motors 3 and 6), beside the share of physics steps in which the reference's rail points carry force
-# (reference/scripts/session24/rail_manifold.py). Also the chassis' roll and pitch (std) and whether it stays up.
+# (reference/scripts/session24/rail_manifold.py). Also the chassis' lowest height (a fall shows there).
 #   cd reference && PYTHONPATH=. ../.venv-ref/bin/python scripts/session25/rail_engaged.py [TG ...] [--set k=v ...]
 import json
 import subprocess

@@ -7,7 +7,6 @@ import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-import subprocess
 
 import numpy as np
 
@@ -17,10 +16,7 @@ REPO = Path(__file__).resolve().parents[3]
 
 
 def run(policy, seed):
-    with tempfile.TemporaryDirectory() as d:
-        subprocess.run([T.ars_binary(), "eval", "--policy", str(policy), "--seed", str(seed), "--pushes", "true",
-                        "--summary-only", "--out", d], check=True, capture_output=True, text=True)
-        s = json.loads((Path(d) / "summary.json").read_text())
+    s = T.eval_summary(policy, seed)
     return s["final_yaw"], s["mean_abs_speed_error"], s["fell"]
 
 
