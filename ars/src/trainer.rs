@@ -42,6 +42,10 @@ pub struct Hyper {
     pub output: Output,
     /// The policy's shape: `linear` (the paper's ARS) or `mlp:64,64` (tanh; `:relu`).
     pub policy: Architecture,
+    /// Also write `average-policy.json`: the mean of the parameters after each
+    /// of the run's last this-many iterations (Polyak averaging of the
+    /// iterates), with the final normaliser. 0: off.
+    pub average_last: usize,
 }
 
 impl Default for Hyper {
@@ -56,11 +60,17 @@ impl Default for Hyper {
             eval_seed: 1_000_003,
             output: Output::Clip,
             policy: Architecture::Linear,
+            average_last: 0,
         }
     }
 }
 
 impl Hyper {
+    /// The iterations the rollout budget allows (`2 directions` rollouts each).
+    pub fn iterations(&self) -> usize {
+        self.max_rollouts / (2 * self.directions.max(1))
+    }
+
     /// Checks the settings.
     pub fn validate(&self) -> Result<(), String> {
         if self.directions == 0 {
@@ -74,6 +84,15 @@ impl Hyper {
         }
         if !(self.noise > 0.0 && self.noise.is_finite()) {
             return Err(format!("noise: {} must be a positive number", self.noise));
+        }
+        if self.average_last > self.iterations() {
+            return Err(format!(
+                "average_last: {} must be at most the run's {} iterations ({} rollouts of {} per iteration)",
+                self.average_last,
+                self.iterations(),
+                self.max_rollouts,
+                2 * self.directions
+            ));
         }
         self.policy.validate("policy").map_err(|e| e.to_string())
     }
@@ -157,6 +176,13 @@ pub struct TrainState {
     pub stats: RunningStats,
     /// The learning curve so far.
     pub curve: Vec<CurveRow>,
+    /// The sum of the parameters after each iteration in the last
+    /// `hyper.average_last` (empty before the first of them).
+    #[serde(default)]
+    pub tail_sum: Vec<f64>,
+    /// How many iterations `tail_sum` holds.
+    #[serde(default)]
+    pub tail_count: usize,
 }
 
 fn mix(a: u64, b: u64) -> u64 {
@@ -186,6 +212,8 @@ impl TrainState {
             weights,
             stats: RunningStats::new(inputs),
             curve: Vec::new(),
+            tail_sum: Vec::new(),
+            tail_count: 0,
         }
     }
 
@@ -249,6 +277,15 @@ impl TrainState {
         }
         self.iteration += 1;
         self.rollouts += jobs.len();
+        if h.average_last > 0 && self.iteration + h.average_last > h.iterations() {
+            if self.tail_sum.is_empty() {
+                self.tail_sum = vec![0.0; p];
+            }
+            for (s, w) in self.tail_sum.iter_mut().zip(&self.weights) {
+                *s += w;
+            }
+            self.tail_count += 1;
+        }
         let returns: Vec<f64> = results.iter().map(|r| r.ret).collect();
         let eval = self.evaluate(backend, h.eval_seed)?;
         let before = self.curve.last().map_or(0, |r| r.control_steps);
@@ -288,14 +325,26 @@ impl TrainState {
         s
     }
 
+    /// The mean of the parameters over the averaged tail so far (`None`
+    /// before its first iteration, or with `average_last` 0).
+    pub fn averaged_params(&self) -> Option<Vec<f64>> {
+        (self.tail_count > 0).then(|| self.tail_sum.iter().map(|s| s / self.tail_count as f64).collect())
+    }
+
     /// Writes the run folder: `policy.json` (the latest policy),
     /// `best-policy.json` (the best evaluation's, the first on ties),
-    /// `curve.csv` and `state.json`, each atomically.
+    /// `average-policy.json` (with `average_last`, once its tail has begun:
+    /// the mean over the tail so far), `curve.csv` and `state.json`, each
+    /// atomically.
     pub fn save(&self, out: &std::path::Path) -> Result<(), String> {
         use crate::policy::{PolicyFile, write_atomic};
         let policy =
             PolicyFile::of_params(&self.env, &self.config, self.frozen(), &self.weights, self.inputs, self.outputs);
         policy.save(&out.join("policy.json"))?;
+        if let Some(avg) = self.averaged_params() {
+            PolicyFile::of_params(&self.env, &self.config, self.frozen(), &avg, self.inputs, self.outputs)
+                .save(&out.join("average-policy.json"))?;
+        }
         if let Some((last, earlier)) = self.curve.split_last()
             && earlier.iter().all(|r| r.eval.ret < last.eval.ret)
         {

@@ -116,6 +116,45 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
 }
 
 #[test]
+fn the_averaged_policy_is_the_mean_of_the_last_iterates_and_survives_a_resume() {
+    let hyper = Hyper { max_rollouts: 16 * 6, seed: 5, average_last: 3, ..Hyper::default() };
+    assert!(Hyper { average_last: 7, ..hyper.clone() }.validate().unwrap_err().contains("average_last: 7"));
+    let mut b = InProcess::new("figure-eight", &fe(&[])).unwrap();
+    let mut s = TrainState::new(hyper.clone(), "figure-eight", &b);
+    let mut iterates = Vec::new();
+    while !s.finished() {
+        s.iterate(&mut b, 0.0).unwrap();
+        assert_eq!(s.averaged_params().is_some(), s.iteration > 3, "iteration {}", s.iteration);
+        iterates.push(s.weights.clone());
+    }
+    let want: Vec<f64> = (0..s.weights.len()).map(|j| iterates[3..].iter().map(|w| w[j]).sum::<f64>() / 3.0).collect();
+    let got = s.averaged_params().unwrap();
+    assert_eq!(s.tail_count, 3);
+    for (g, w) in got.iter().zip(&want) {
+        assert!((g - w).abs() <= 1e-12 * w.abs().max(1.0), "{g} against {w}");
+    }
+    assert_ne!(got, s.weights, "the average is not the final iterate");
+    // Stopped inside the tail and resumed from its state: the same average.
+    let mut part = TrainState::new(hyper, "figure-eight", &b);
+    for _ in 0..5 {
+        part.iterate(&mut b, 0.0).unwrap();
+    }
+    let mut resumed: TrainState = serde_json::from_str(&serde_json::to_string(&part).unwrap()).unwrap();
+    while !resumed.finished() {
+        resumed.iterate(&mut b, 0.0).unwrap();
+    }
+    assert_eq!(resumed.averaged_params(), s.averaged_params());
+    // A state written before the key existed reads as "off".
+    let mut old: serde_json::Value = serde_json::to_value(&s).unwrap();
+    for k in ["tail_sum", "tail_count"] {
+        old.as_object_mut().unwrap().remove(k);
+    }
+    old["hyper"].as_object_mut().unwrap().remove("average_last");
+    let old: TrainState = serde_json::from_value(old).unwrap();
+    assert_eq!((old.hyper.average_last, old.averaged_params()), (0, None));
+}
+
+#[test]
 fn remote_and_in_process_give_identical_curves() {
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
     let listener = rt.block_on(tokio::net::TcpListener::bind("127.0.0.1:0")).unwrap();

@@ -110,6 +110,11 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # Attempt 21: attempt 19's slow walk with the heading observed (yaw_observation): in the reference its episodes that
   # miss the bar end turned further (|yaw| median 1.03 rad against 0.64; reference/scripts/session25/yaw.py).
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${PI[@]}" --config yaw_observation=true --config sigma_ratio=0.25 "${R19[@]}" --out runs/walk-yaw-seed$s; done
+  # Session 26: attempt 22, attempt 19's slow walk on its six seeds with the last 16 of 62 iterations averaged
+  # (--average-last 16: average-policy.json). Over attempts 14-21 a run's final file transferred in 7 of 24 runs, its best
+  # in 4 (reference/scripts/session26/select_check.py); the runs are attempt 19's, so their best and final files must come
+  # out byte-identical to the committed ones, and the averaged file is the one new policy per seed.
+  for s in 1 2 3 4 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R19[@]}" --average-last 16 --out runs/walk-avg-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then

@@ -53,6 +53,11 @@ pub struct TrainArgs {
     /// (e.g. mlp:64,64; widths 1-200, 1-4 hidden layers; tanh by default).
     #[arg(long, value_parser = parse_architecture)]
     pub policy: Option<Architecture>,
+    /// Also write average-policy.json: the mean of the parameters after each of the run's last N
+    /// iterations (Polyak averaging), with the final normaliser, and evaluate it at the end
+    /// (default 0: off; at most the budget's iterations).
+    #[arg(long, value_name = "N")]
+    pub average_last: Option<usize>,
     /// Run folder: policy.json (the latest), best-policy.json (the best evaluation's), state.json
     /// and curve.csv, rewritten after every iteration.
     #[arg(long, default_value = "runs/ars")]
@@ -104,7 +109,7 @@ pub fn run(a: TrainArgs) -> Result<(), String> {
         macro_rules! set {
             ($($f:ident),*) => { $( if let Some(v) = a.$f { hyper.$f = v; } )* };
         }
-        set!(directions, top, step_size, noise, seed, max_rollouts, output, policy);
+        set!(directions, top, step_size, noise, seed, max_rollouts, output, policy, average_last);
         hyper.validate()?;
         let mut overrides: Overrides = file.env.unwrap_or_default();
         parse_overrides(&a.config, "--config", &mut overrides)?;
@@ -193,6 +198,23 @@ pub fn run(a: TrainArgs) -> Result<(), String> {
         last.map_or("no evaluation".into(), |r| fmt_eval(&r.eval)),
         a.out.join("policy.json").display()
     ));
+    if state.finished()
+        && let Some(avg) = state.averaged_params()
+    {
+        let avg_state = crate::trainer::TrainState { weights: avg, ..state.clone() };
+        let e = avg_state.evaluate(backend.as_mut(), state.hyper.eval_seed)?;
+        let verdict = match bar_speed {
+            Some(b) if meets(&e, Some(b)) => " [meets the bar]",
+            Some(_) => " [bar not met]",
+            None => "",
+        };
+        say(&format!(
+            "average of the last {} iterations: {}{verdict}; wrote {}",
+            state.tail_count,
+            fmt_eval(&e),
+            a.out.join("average-policy.json").display()
+        ));
+    }
     if let Some(b) = bar_speed {
         say(&match first_met {
             Some(n) => format!("success bar (no fall, speed error <= {b:.3} m/s) first met at {n} rollouts"),
