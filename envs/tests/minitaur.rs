@@ -799,3 +799,32 @@ fn the_stale_trigger_needs_bullet_rail_contacts() {
     let err = Minitaur::new(&kind.schema().resolve(&o).unwrap()).unwrap_err().to_string();
     assert!(err.contains("rail_stick_trigger") && err.contains("rail_manifold=bullet"), "{err}");
 }
+
+#[test]
+fn bullets_point_source_needs_bullet_rail_contacts_and_walks_with_them() {
+    let kind = MinitaurKind::new();
+    let with =
+        |pairs: &[(&str, Value)]| -> Overrides { pairs.iter().map(|(k, v)| ((*k).to_owned(), v.clone())).collect() };
+    let o = with(&[("contact_recycling", Value::Flag(false)), ("rail_point_source", Value::Text("bullet".into()))]);
+    let err = Minitaur::new(&kind.schema().resolve(&o).unwrap()).unwrap_err().to_string();
+    assert!(err.contains("rail_point_source") && err.contains("rail_manifold=bullet"), "{err}");
+    // With Bullet's rail points, both sources keep points on the ground, and they differ.
+    let mut heights = Vec::new();
+    for source in ["solver", "bullet"] {
+        let (mut env, mut rng, mut obs, mut info) = minitaur_at_reset(&[
+            no_pushes(),
+            ("contact_recycling", Value::Flag(false)),
+            ("rail_clearance", Value::Number(0.000038)),
+            ("rail_manifold", Value::Text("bullet".into())),
+            ("rail_point_source", Value::Text(source.into())),
+        ]);
+        let mut stored = 0;
+        for _ in 0..300 {
+            env.step(&walk_action(), &mut rng, &mut obs, &mut info);
+            stored = stored.max(env.robot().stored_rail_points());
+        }
+        assert!(stored > 0, "{source}: no rail point kept");
+        heights.push(env.robot().base_position()[2]);
+    }
+    assert_ne!(heights[0], heights[1], "the point source changes the walk");
+}

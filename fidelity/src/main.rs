@@ -11,6 +11,10 @@
 //!   on standard input), the robot alone (no env, no pushes), chassis held or
 //!   free, every control step's motor angles, velocities and torques, contacts,
 //!   and the share of its physics steps each hip engaged the rails in.
+//! * `rail-replay`: given recorded box poses per physics step (the reference's
+//!   rail plates and inboard upper links, `reference/scripts/session26/
+//!   rail_poses.py`), this model's Bullet-style rail points run on exactly
+//!   that motion: per step and link, stale or not, points kept, deepest.
 //!
 //! Every command takes the env's config keys (`--set key=value`, repeatable;
 //! `--config-file` with an `[env]` table, as `pmtg-ars` writes them), so the
@@ -113,6 +117,114 @@ enum Command {
         #[arg(long, default_value_t = 0.5)]
         settle: f64,
     },
+    /// Run this model's Bullet-style rail points (`rail_manifold=bullet`) on
+    /// recorded motion: a JSON file from `rail_poses.py` with `pairs` (motor ->
+    /// [link, rail]), `sizes` (link -> its boxes' full extents) and `steps`
+    /// (each with `poses`: link -> each box's world pose before the step).
+    RailReplay {
+        /// The recorded poses (JSON).
+        poses: PathBuf,
+        /// `rail_stale_depth` (m).
+        #[arg(long, default_value_t = pmtg_envs::minitaur::manifold::STALE_DEPTH)]
+        depth: f64,
+        /// `contact_prediction_distance` (m).
+        #[arg(long, default_value_t = 0.002)]
+        prediction_distance: f64,
+        /// How far apart (m) rapier's fresh points may be and still count as
+        /// found (the robot's is 1e-5, for plates 8 um off the links; Bullet
+        /// finds a box pair's points only where the boxes overlap).
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        found_within: f64,
+        /// Where fresh points come from: `solver` (rapier's reduced solver
+        /// contacts, session 24) or `bullet` (the full polygon culled as
+        /// Bullet's box-box detector does).
+        #[arg(long, default_value = "solver")]
+        source: String,
+        /// Physics step (s).
+        #[arg(long, default_value_t = 0.002)]
+        dt: f64,
+    },
+}
+
+/// `rail-replay`: the recorded boxes as replay bodies, in the file's order
+/// (each motor's link boxes, then its rail's), and per motor the steps'
+/// findings over its link's boxes.
+fn rail_replay(
+    path: &PathBuf,
+    depth: f64,
+    prediction_distance: f64,
+    found_within: f64,
+    source: &str,
+    dt: f64,
+) -> Result<Json, String> {
+    use pmtg_envs::minitaur::manifold::{PointSource, ReplayBox, replay_rail_contacts};
+    let point_source = match source {
+        "solver" => PointSource::Solver,
+        "bullet" => PointSource::Bullet,
+        other => return Err(format!("--source: {other:?} is not one of solver, bullet")),
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let doc: Json = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let bad = |what: &str| format!("{}: {what}", path.display());
+    let pairs = doc["pairs"].as_object().ok_or_else(|| bad("no `pairs` object"))?;
+    let f32s = |v: &Json, n: usize, what: &str| -> Result<Vec<f32>, String> {
+        let a = v.as_array().filter(|a| a.len() == n).ok_or_else(|| bad(&format!("{what}: not {n} numbers")))?;
+        a.iter().map(|x| x.as_f64().map(|x| x as f32).ok_or_else(|| bad(&format!("{what}: not a number")))).collect()
+    };
+    // (motor, link name, rail?, box index within its link)
+    let mut order: Vec<(String, String, bool, usize)> = Vec::new();
+    let mut boxes = Vec::new();
+    for (motor, pr) in pairs {
+        let names = pr.as_array().filter(|a| a.len() == 2).ok_or_else(|| bad("a pair is not [link, rail]"))?;
+        for (j, rail) in [(0, false), (1, true)] {
+            let name = names[j].as_str().ok_or_else(|| bad("a pair's name is not a string"))?;
+            let sizes = doc["sizes"][name].as_array().ok_or_else(|| bad(&format!("no sizes for {name}")))?;
+            for (b, size) in sizes.iter().enumerate() {
+                let full = f32s(size, 3, &format!("sizes.{name}"))?;
+                boxes.push(ReplayBox { half_extents: [full[0] / 2.0, full[1] / 2.0, full[2] / 2.0], rail });
+                order.push((motor.clone(), name.to_owned(), rail, b));
+            }
+        }
+    }
+    let steps = doc["steps"].as_array().ok_or_else(|| bad("no `steps` list"))?;
+    let mut poses = Vec::with_capacity(steps.len());
+    for (k, s) in steps.iter().enumerate() {
+        let mut row = Vec::with_capacity(order.len());
+        for (_, name, _, b) in &order {
+            let p = f32s(&s["poses"][name][*b], 7, &format!("steps[{k}].poses.{name}[{b}]"))?;
+            row.push([p[0], p[1], p[2], p[3], p[4], p[5], p[6]]);
+        }
+        poses.push(row);
+    }
+    let found = replay_rail_contacts(
+        &boxes,
+        &poses,
+        depth as f32,
+        point_source,
+        found_within as f32,
+        prediction_distance as f32,
+        dt as f32,
+    )?;
+    let mut motors = serde_json::Map::new();
+    for motor in pairs.keys() {
+        let mine: Vec<usize> =
+            order.iter().enumerate().filter(|(_, o)| &o.0 == motor && !o.2).map(|(i, _)| i).collect();
+        let stale: Vec<bool> = found.iter().map(|r| mine.iter().any(|&i| r.stale[i])).collect();
+        let points: Vec<usize> = found.iter().map(|r| mine.iter().map(|&i| r.points[i]).sum()).collect();
+        let deepest: Vec<Json> = found
+            .iter()
+            .map(|r| {
+                let d = mine.iter().map(|&i| r.deepest[i]).fold(f32::INFINITY, f32::min);
+                if d.is_finite() { json!(d) } else { Json::Null }
+            })
+            .collect();
+        let kept: Vec<Vec<[f32; 11]>> =
+            found.iter().map(|r| mine.iter().flat_map(|&i| r.kept[i].iter().copied()).collect()).collect();
+        motors.insert(motor.clone(), json!({"stale": stale, "points": points, "deepest": deepest, "kept": kept}));
+    }
+    Ok(
+        json!({"depth": depth, "source": source, "found_within": found_within, "prediction_distance": prediction_distance, "steps": found.len(), "motors": motors}),
+    )
 }
 
 fn resolve(args: &ConfigArgs, extra: &[(&str, Value)]) -> Result<Config, String> {
@@ -339,6 +451,9 @@ fn main() {
             resolve(config, &[]).and_then(|c| trace(&c, *seed, *random_actions, *action_scale))
         }
         Command::Replay { config, held, settle } => resolve(config, &[]).and_then(|c| replay(&c, *held, *settle)),
+        Command::RailReplay { poses, depth, prediction_distance, found_within, source, dt } => {
+            rail_replay(poses, *depth, *prediction_distance, *found_within, source, *dt)
+        }
     };
     match result {
         Ok(j) => {

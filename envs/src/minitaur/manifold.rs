@@ -57,6 +57,27 @@ pub const FOUND_WITHIN: f32 = 1e-5;
 /// `rail_stale_depth`): 1 um, above f32 noise at these coordinates (0.01 um).
 pub const STALE_DEPTH: f64 = 1e-6;
 
+/// Where the hook takes a step's fresh points from (`rail_point_source`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PointSource {
+    /// rapier's solver contacts (its manifold reduced to at most four points,
+    /// separated ones within the prediction distance included) within
+    /// `found_within`, matched to a stored point on collider 1: session 24's
+    /// bookkeeping.
+    #[default]
+    Solver,
+    /// Bullet's box-box detector (`btBoxBoxDetector`): every point of the
+    /// full clipped contact polygon that overlaps (within `found_within`), the
+    /// deepest and three more spread around the polygon's centre when there are
+    /// more than four (`cullPoints2`), matched to a stored point on the rail's
+    /// side (Bullet's body A is the plate), and a full manifold giving up the
+    /// point whose loss leaves the largest area, never the deepest
+    /// (`sortCachedPoints`). Session 26 found the solver contacts missing the
+    /// points where a link's edge crosses the plate's edge, where the
+    /// reference's walk-TG points go stale (`pmtg-fidelity rail-replay`).
+    Bullet,
+}
+
 /// One stored contact point.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 struct Point {
@@ -110,6 +131,11 @@ pub struct PersistentRailContacts {
     /// called through `&self`; one thread steps a robot, so it is never
     /// contended.
     points: Mutex<BTreeMap<Key, Vec<Point>>>,
+    /// How far apart (m) a fresh point may be and still count as found
+    /// ([`FOUND_WITHIN`] in the robot).
+    found_within: f32,
+    /// Where fresh points come from.
+    source: PointSource,
 }
 
 /// A pair's key: collider 1's and collider 2's handles as (index, generation).
@@ -125,8 +151,13 @@ type Saved = Vec<(Key, Vec<Point>)>;
 
 impl PersistentRailContacts {
     /// Handles the pairs of an upper link and one of `rails`.
-    pub fn new(rails: Vec<ColliderHandle>) -> Self {
-        Self { rails, points: Mutex::default() }
+    pub fn new(rails: Vec<ColliderHandle>, source: PointSource) -> Self {
+        Self::with_found_within(rails, source, FOUND_WITHIN)
+    }
+
+    /// The same, with fresh points counting as found within `found_within` (m).
+    pub fn with_found_within(rails: Vec<ColliderHandle>, source: PointSource, found_within: f32) -> Self {
+        Self { rails, points: Mutex::default(), found_within, source }
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, BTreeMap<Key, Vec<Point>>> {
@@ -196,10 +227,12 @@ impl PhysicsHooks for PersistentRailContacts {
             return;
         };
         let (pose1, pose2) = (*body1.position(), *body2.position());
+        let colliders = ctx.colliders;
         let Some(m) = ctx.rigid_mut() else {
             return;
         };
         let key = key(c1, c2);
+        let rail2 = self.rails.contains(&c2);
         let mut map = self.lock();
         let stored = map.entry(key).or_default();
         // Refresh: drop points too far apart along their normal or across it.
@@ -209,27 +242,55 @@ impl PhysicsHooks for PersistentRailContacts {
             d <= BREAKING_THRESHOLD && across.length() <= BREAKING_THRESHOLD
         });
         // The narrow phase's points where the boxes touch (within
-        // FOUND_WITHIN) replace the stored
-        // point nearest on body 1 (within the threshold), or join them; a full
-        // manifold gives up its shallowest point.
+        // `found_within`) replace the stored point nearest them (within the
+        // threshold), or join them; a full manifold gives up one point.
         let normal = *m.normal;
-        for sc in m.solver_contacts.iter().filter(|sc| sc.dist <= FOUND_WITHIN) {
+        let fresh: Vec<(Vector, Vector, f32)> = match self.source {
+            PointSource::Solver => m
+                .solver_contacts
+                .iter()
+                .filter(|sc| sc.dist <= self.found_within)
+                .map(|sc| (sc.anchor1, sc.anchor2, sc.dist))
+                .collect(),
+            PointSource::Bullet => {
+                let (Some(co1), Some(co2)) = (colliders.get(c1), colliders.get(c2)) else {
+                    return;
+                };
+                let skins = co1.contact_skin() + co2.contact_skin();
+                let (cp1, cp2) = (*co1.position(), *co2.position());
+                let all: Vec<(Vector, Vector, f32)> = m
+                    .manifold
+                    .points
+                    .iter()
+                    .map(|p| (cp1.transform_point(p.local_p1), cp2.transform_point(p.local_p2), p.dist - skins))
+                    .filter(|p| p.2 <= self.found_within)
+                    .collect();
+                cull_points(all, normal)
+            }
+        };
+        // Bullet's body A, on which a new point is matched to a stored one.
+        let on_a = |p: &Point| if self.source == PointSource::Bullet && rail2 { p.local2 } else { p.local1 };
+        for (w1, w2, dist) in fresh {
             let new = Point {
-                local1: arr(pose1.inverse_transform_point(sc.anchor1)),
-                local2: arr(pose2.inverse_transform_point(sc.anchor2)),
+                local1: arr(pose1.inverse_transform_point(w1)),
+                local2: arr(pose2.inverse_transform_point(w2)),
                 normal: arr(normal),
-                found: sc.dist,
+                found: dist,
             };
             let near = stored
                 .iter()
                 .enumerate()
-                .map(|(i, p)| (i, vec(p.local1).distance(vec(new.local1))))
+                .map(|(i, p)| (i, vec(on_a(p)).distance(vec(on_a(&new)))))
                 .filter(|&(_, d)| d < BREAKING_THRESHOLD)
                 .min_by(|a, b| a.1.total_cmp(&b.1))
                 .map(|(i, _)| i);
             match near {
                 Some(i) => stored[i] = new,
                 None if stored.len() < MAX_POINTS => stored.push(new),
+                None if self.source == PointSource::Bullet => {
+                    let i = replaced_by_area(stored, &new, &pose1, &pose2, on_a);
+                    stored[i] = new;
+                }
                 None => {
                     let shallowest = (0..stored.len())
                         .max_by(|&a, &b| {
@@ -267,5 +328,290 @@ impl PhysicsHooks for PersistentRailContacts {
             sc.dist = d;
         }
         m.solver_contacts.truncate(slots);
+    }
+}
+
+/// Bullet's `cullPoints2`: at most four of `points` (world on 1, world on 2,
+/// distance), the deepest and those nearest three directions spread evenly
+/// around the polygon's centre on the contact plane.
+fn cull_points(points: Vec<(Vector, Vector, f32)>, normal: Vector) -> Vec<(Vector, Vector, f32)> {
+    if points.len() <= MAX_POINTS {
+        return points;
+    }
+    let (u, v) = normal.any_orthonormal_pair();
+    let n = points.len() as f32;
+    let centre = points.iter().fold(Vector::ZERO, |c, p| c + p.0) / n;
+    let angle = |p: &(Vector, Vector, f32)| {
+        let d = p.0 - centre;
+        d.dot(v).atan2(d.dot(u))
+    };
+    let deepest = (0..points.len()).min_by(|&a, &b| points[a].2.total_cmp(&points[b].2)).unwrap_or(0);
+    let a0 = angle(&points[deepest]);
+    let mut chosen = vec![deepest];
+    for j in 1..MAX_POINTS {
+        let mut a = a0 + j as f32 * std::f32::consts::TAU / MAX_POINTS as f32;
+        if a > std::f32::consts::PI {
+            a -= std::f32::consts::TAU;
+        }
+        let best = (0..points.len()).filter(|i| !chosen.contains(i)).min_by(|&x, &y| {
+            let diff = |i: usize| {
+                let d = (angle(&points[i]) - a).abs();
+                if d > std::f32::consts::PI { std::f32::consts::TAU - d } else { d }
+            };
+            diff(x).total_cmp(&diff(y))
+        });
+        if let Some(b) = best {
+            chosen.push(b);
+        }
+    }
+    chosen.into_iter().map(|i| points[i]).collect()
+}
+
+/// Bullet's `sortCachedPoints`: which of a full manifold's points `new`
+/// replaces, the one whose loss leaves the four (with `new`) spanning the
+/// largest area on body A, never the deepest unless `new` is deeper.
+fn replaced_by_area(
+    stored: &[Point],
+    new: &Point,
+    pose1: &Pose,
+    pose2: &Pose,
+    on_a: impl Fn(&Point) -> [f32; 3],
+) -> usize {
+    let depth = |p: &Point| p.solver_distance(pose1, pose2);
+    let deepest = (0..stored.len()).min_by(|&a, &b| depth(&stored[a]).total_cmp(&depth(&stored[b])));
+    let keep = deepest.filter(|&i| depth(&stored[i]) < depth(new));
+    let area = |q: [Vector; 4]| {
+        let a = (q[0] - q[1]).cross(q[2] - q[3]).length_squared();
+        let b = (q[0] - q[2]).cross(q[1] - q[3]).length_squared();
+        let c = (q[0] - q[3]).cross(q[1] - q[2]).length_squared();
+        a.max(b).max(c)
+    };
+    let pts: Vec<Vector> = stored.iter().map(|p| vec(on_a(p))).collect();
+    (0..stored.len())
+        .filter(|&i| Some(i) != keep)
+        .max_by(|&x, &y| {
+            let quad = |i: usize| {
+                let mut q = [vec(on_a(new)); 4];
+                let mut k = 1;
+                for (j, p) in pts.iter().enumerate() {
+                    if j != i && k < 4 {
+                        q[k] = *p;
+                        k += 1;
+                    }
+                }
+                area(q)
+            };
+            quad(x).total_cmp(&quad(y)).then(y.cmp(&x))
+        })
+        .unwrap_or(0)
+}
+
+/// One box of [`replay_rail_contacts`]: its half extents (m), and whether it
+/// is a rail plate (the other boxes are upper links).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReplayBox {
+    /// Half extents along the box's axes (m).
+    pub half_extents: [f32; 3],
+    /// A rail plate (else an upper link).
+    pub rail: bool,
+}
+
+/// What [`replay_rail_contacts`] found in one physics step, per box (the
+/// entries of rail boxes stay empty).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ReplayStep {
+    /// A link box whose pair holds a point more than the depth closer along
+    /// its stored normal than when found (the stale trigger's test).
+    pub stale: Vec<bool>,
+    /// Points stored over the link box's pairs.
+    pub points: Vec<usize>,
+    /// The smallest solver distance (m) of those points (`f32::INFINITY`: none).
+    pub deepest: Vec<f32>,
+    /// Each of those points: its world position on the rail and on the link,
+    /// its stored normal (world, from the first collider toward the second),
+    /// its solver distance and its distance when found.
+    pub kept: Vec<Vec<[f32; 11]>>,
+}
+
+/// Runs this model's Bullet-style rail points on given motion: every box a
+/// body of its own, set to its pose of each step (`poses[step][box]`: x, y,
+/// z, then the rotation's quaternion x, y, z, w) before
+/// the step, with no gravity and no velocity, in a world with this model's
+/// contact settings (`prediction_distance` m, contact recycling off). So the
+/// reference's recorded poses can be replayed through rapier's narrow phase
+/// and this bookkeeping, and the steps where its points go stale set beside
+/// the reference's forced steps (`reference/scripts/session26/rail_poses.py`,
+/// `pmtg-fidelity rail-replay`). The solver's pushes are undone by the next
+/// step's poses; the stale test is made at the step's own poses. Fresh points
+/// count as found within `found_within` (m; the robot's [`FOUND_WITHIN`] is
+/// for its plates 8 um off the links, the reference's are coplanar).
+pub fn replay_rail_contacts(
+    boxes: &[ReplayBox],
+    poses: &[Vec<[f32; 7]>],
+    depth: f32,
+    source: PointSource,
+    found_within: f32,
+    prediction_distance: f32,
+    dt: f32,
+) -> Result<Vec<ReplayStep>, String> {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::ZERO;
+    world.integration_parameters.dt = dt;
+    world.integration_parameters.normalized_prediction_distance = prediction_distance;
+    world.integration_parameters.contact_recycling = false;
+    let mut bodies = Vec::with_capacity(boxes.len());
+    let mut colliders = Vec::with_capacity(boxes.len());
+    for b in boxes {
+        let h = b.half_extents;
+        let collider = ColliderBuilder::cuboid(h[0], h[1], h[2]).active_hooks(if b.rail {
+            ActiveHooks::empty()
+        } else {
+            ActiveHooks::MODIFY_SOLVER_CONTACTS
+        });
+        let (body, c) = world.insert(RigidBodyBuilder::dynamic().can_sleep(false), collider);
+        bodies.push(body);
+        colliders.push(c);
+    }
+    let rails: Vec<ColliderHandle> = boxes.iter().zip(&colliders).filter(|(b, _)| b.rail).map(|(_, &c)| c).collect();
+    let hook = PersistentRailContacts::with_found_within(rails, source, found_within);
+    let place = |world: &mut PhysicsWorld, step: &[Pose]| {
+        for (&h, pose) in bodies.iter().zip(step) {
+            if let Some(b) = world.bodies.get_mut(h) {
+                b.set_position(*pose, true);
+                b.set_linvel(Vector::ZERO, true);
+                b.set_angvel(Vector::ZERO, true);
+            }
+        }
+    };
+    let mut out = Vec::with_capacity(poses.len());
+    for (k, step) in poses.iter().enumerate() {
+        if step.len() != boxes.len() {
+            return Err(format!("step {k}: {} poses for {} boxes", step.len(), boxes.len()));
+        }
+        let step: Vec<Pose> = step
+            .iter()
+            .map(|p| {
+                let q = Rotation::from_xyzw(p[3], p[4], p[5], p[6]);
+                Pose::from_parts(Vector::new(p[0], p[1], p[2]), q.normalize())
+            })
+            .collect();
+        let step = &step[..];
+        place(&mut world, step);
+        world.step_with_events(&hook, &());
+        place(&mut world, step);
+        let stale = hook.stale_colliders(&world.bodies, &world.colliders, depth);
+        let mut row = ReplayStep {
+            stale: colliders.iter().map(|c| stale.contains(c)).collect(),
+            points: vec![0; boxes.len()],
+            deepest: vec![f32::INFINITY; boxes.len()],
+            kept: vec![Vec::new(); boxes.len()],
+        };
+        let pose = |c: ColliderHandle| colliders.iter().position(|&x| x == c).map(|i| (i, step[i]));
+        for (k, pts) in hook.lock().iter() {
+            let (c1, c2) = (ColliderHandle::from_raw_parts(k[0], k[1]), ColliderHandle::from_raw_parts(k[2], k[3]));
+            let (Some((i1, p1)), Some((i2, p2))) = (pose(c1), pose(c2)) else { continue };
+            let link = if boxes[i1].rail { i2 } else { i1 };
+            row.points[link] += pts.len();
+            for p in pts {
+                let d = p.solver_distance(&p1, &p2);
+                row.deepest[link] = row.deepest[link].min(d);
+                let (w1, w2, _) = p.refresh(&p1, &p2);
+                let (on_rail, on_link, sign) = if boxes[i1].rail { (w1, w2, 1.0) } else { (w2, w1, -1.0) };
+                let n = vec(p.normal) * sign;
+                row.kept[link].push([
+                    on_rail.x, on_rail.y, on_rail.z, on_link.x, on_link.y, on_link.z, n.x, n.y, n.z, d, p.found,
+                ]);
+            }
+        }
+        out.push(row);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{MAX_POINTS, Point, PointSource, ReplayBox, cull_points, replaced_by_area, replay_rail_contacts};
+    use rapier3d::prelude::*;
+
+    const PLATE: ReplayBox = ReplayBox { half_extents: [0.17, 0.005, 0.02], rail: true };
+    const LINK: ReplayBox = ReplayBox { half_extents: [0.055, 0.005, 0.005], rail: false };
+
+    /// A link face to face with a plate (gap `gap` m, negative: overlap),
+    /// held for `steps` physics steps, the link turned in the plate's plane
+    /// by `yaw` rad so that its ends cross the plate's edges differently.
+    fn held(gap: f32, yaw: f32, steps: usize, source: PointSource, found_within: f32) -> Vec<super::ReplayStep> {
+        let (s, c) = (yaw / 2.0).sin_cos();
+        // The link about the plate's normal (y): quaternion (0, sin, 0, cos).
+        let link = [0.05, 0.01 + gap, 0.015, 0.0, s, 0.0, c];
+        let plate = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+        let poses = vec![vec![link, plate]; steps];
+        replay_rail_contacts(&[LINK, PLATE], &poses, 1e-6, source, found_within, 0.002, 0.002).unwrap()
+    }
+
+    #[test]
+    fn a_held_overlapping_link_keeps_at_most_four_points_and_never_goes_stale() {
+        for source in [PointSource::Solver, PointSource::Bullet] {
+            let rows = held(-2e-6, 0.3, 50, source, 0.0);
+            assert!(rows.iter().all(|r| !r.stale[0]), "{source:?}: stale while nothing moves");
+            assert!(rows.iter().all(|r| (1..=MAX_POINTS).contains(&r.points[0])), "{source:?}: {:?}", rows[49].points);
+            // Each kept point sits where it was found.
+            assert!(rows[49].deepest[0].abs() < 1e-7, "{source:?}: {}", rows[49].deepest[0]);
+        }
+    }
+
+    #[test]
+    fn the_bullet_source_keeps_only_overlapping_points_as_bullets_box_detector_does() {
+        // 1 um apart: rapier's solver contacts count within 10 um, Bullet finds nothing.
+        let solver = held(1e-6, 0.3, 10, PointSource::Solver, 1e-5);
+        let bullet = held(1e-6, 0.3, 10, PointSource::Bullet, 0.0);
+        assert!(solver[9].points[0] > 0);
+        assert_eq!(bullet[9].points[0], 0);
+        // Overlapping, both find points.
+        assert!(held(-2e-6, 0.3, 10, PointSource::Bullet, 0.0)[9].points[0] > 0);
+    }
+
+    #[test]
+    fn bullets_culling_keeps_the_deepest_and_spreads_the_others() {
+        let n = Vector::new(0.0, 1.0, 0.0);
+        // Six points on a ring in the contact plane (x, z), the fourth deepest.
+        let pts: Vec<(Vector, Vector, f32)> = (0..6)
+            .map(|i| {
+                let a = i as f32 * std::f32::consts::TAU / 6.0;
+                let p = Vector::new(a.cos(), 0.0, a.sin()) * 0.01;
+                (p, p, if i == 3 { -5e-6 } else { -1e-6 })
+            })
+            .collect();
+        let kept = cull_points(pts.clone(), n);
+        assert_eq!(kept.len(), MAX_POINTS);
+        assert!(kept.iter().any(|p| p.2 == -5e-6), "the deepest is kept");
+        let mut uniq = kept.iter().map(|p| (p.0.x * 1e6) as i64 * 1000 + (p.0.z * 1e6) as i64).collect::<Vec<_>>();
+        uniq.sort_unstable();
+        uniq.dedup();
+        assert_eq!(uniq.len(), MAX_POINTS, "four different points");
+        assert_eq!(cull_points(pts[..3].to_vec(), n).len(), 3, "up to four pass untouched");
+    }
+
+    #[test]
+    fn a_full_manifold_gives_up_the_point_that_leaves_the_largest_area_never_the_deepest() {
+        let id = Pose::IDENTITY;
+        let at = |x: f32, z: f32, found: f32| Point {
+            local1: [x, 0.0, z],
+            local2: [x, 0.0, z],
+            normal: [0.0, 1.0, 0.0],
+            found,
+        };
+        // A square of four, the first deepest (stored 5 um closer than found);
+        // a new point beside the second corner.
+        let mut stored = vec![at(0.0, 0.0, 5e-6), at(0.01, 0.0, 0.0), at(0.01, 0.01, 0.0), at(0.0, 0.01, 0.0)];
+        let new = at(0.0105, -0.0005, 0.0);
+        let i = replaced_by_area(&stored, &new, &id, &id, |p| p.local1);
+        assert_eq!(i, 1, "the corner beside the new point goes");
+        // Were the new point beside the deepest, the deepest still stays.
+        let near_deepest = at(-0.0005, -0.0005, 0.0);
+        assert_ne!(replaced_by_area(&stored, &near_deepest, &id, &id, |p| p.local1), 0);
+        // Unless the new point is the deeper one.
+        stored[0].found = 0.0;
+        let deeper = Point { found: 1e-5, ..near_deepest };
+        assert_eq!(replaced_by_area(&stored, &deeper, &id, &id, |p| p.local1), 0);
     }
 }

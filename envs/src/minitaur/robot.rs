@@ -251,6 +251,11 @@ pub struct ModelOptions {
     /// force from 5-10 um deep and never above 5 um (its points are found
     /// about 2 um deep; `reference/scripts/session25/rail_approach.py`).
     pub rail_stale_depth: f64,
+    /// Where the persistent rail points' fresh points come from
+    /// ([`super::manifold::PointSource`]): rapier's reduced solver contacts
+    /// (session 24), or the full contact polygon culled as Bullet's box-box
+    /// detector culls it (session 26).
+    pub rail_point_source: super::manifold::PointSource,
 }
 
 /// A sprung foot's mass (kg), taken from its lower link's.
@@ -281,6 +286,7 @@ impl ModelOptions {
         persistent_rail_contacts: false,
         rail_brake_torque: 0.0,
         rail_stale_depth: super::manifold::STALE_DEPTH,
+        rail_point_source: super::manifold::PointSource::Solver,
     };
 }
 
@@ -307,6 +313,7 @@ impl Default for ModelOptions {
             persistent_rail_contacts: false,
             rail_brake_torque: 0.0,
             rail_stale_depth: super::manifold::STALE_DEPTH,
+            rail_point_source: super::manifold::PointSource::Solver,
         }
     }
 }
@@ -671,7 +678,9 @@ impl Robot {
                 .contacts_enabled(false);
             world.impulse_joints.insert(lowers[a], lowers[b], closure, true);
         }
-        let rail_contacts = model.persistent_rail_contacts.then(|| super::manifold::PersistentRailContacts::new(rails));
+        let rail_contacts = model
+            .persistent_rail_contacts
+            .then(|| super::manifold::PersistentRailContacts::new(rails, model.rail_point_source));
         Self {
             world,
             chassis,

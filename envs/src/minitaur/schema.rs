@@ -202,6 +202,12 @@ impl MinitaurKind {
                         "fresh",
                         &["fresh", "bullet"],
                     ),
+                    K::choice(
+                        "rail_point_source",
+                        "with rail_manifold=bullet, where each step's fresh rail points come from: solver, rapier's solver contacts (its contact polygon reduced to four points, separated ones included; session 24); bullet, every overlapping point of the full polygon, culled to four as Bullet's box-box detector does and merged into a full manifold as Bullet merges them: replayed on the reference's own motion, solver misses the walk TG's stale points where a link's edge crosses the plate's (docs/fidelity.md, session 26)",
+                        "solver",
+                        &["solver", "bullet"],
+                    ),
                     K::number(
                         "ground_contact_damping_ratio",
                         "damping ratio of the soft foot-ground contact",

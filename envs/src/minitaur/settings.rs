@@ -133,6 +133,13 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             "stale engages where the rail contact's persistent points have turned stale; set rail_manifold=bullet with it".to_owned(),
         ));
     }
+    if c.choice("rail_point_source") == "bullet" && c.choice("rail_manifold") != "bullet" {
+        return Err(invalid(
+            "rail_point_source",
+            "bullet chooses the fresh points of the rail contact's persistent manifold; set rail_manifold=bullet with it"
+                .to_owned(),
+        ));
+    }
     if c.choice("rail_manifold") == "bullet" && c.flag("contact_recycling") {
         return Err(invalid(
             "rail_manifold",
@@ -179,6 +186,11 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             persistent_rail_contacts: c.choice("rail_manifold") == "bullet",
             rail_brake_torque: c.number("rail_brake_torque"),
             rail_stale_depth: c.number("rail_stale_depth"),
+            rail_point_source: if c.choice("rail_point_source") == "bullet" {
+                super::manifold::PointSource::Bullet
+            } else {
+                super::manifold::PointSource::Solver
+            },
         },
         ..RobotConfig::default()
     })
