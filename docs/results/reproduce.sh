@@ -115,6 +115,13 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # in 4 (reference/scripts/session26/select_check.py); the runs are attempt 19's, so their best and final files must come
   # out byte-identical to the committed ones, and the averaged file is the one new policy per seed.
   for s in 1 2 3 4 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R19[@]}" --average-last 16 --out runs/walk-avg-seed$s; done
+  # Attempt 23: attempt 19 (slow walk seeds 1-3, fast walk seed 2) with the stale trigger tested where the step's narrow
+  # phase saw the points (rail_stale_test=in_step), as Bullet's solver does: with the 8 N m brake the fast TG then engages
+  # in 0.13 / 0.08 of physics steps (the reference pushes in 0.14 / 0.09) and stands open loop, where the after-step test
+  # made it fall (reference/scripts/session25/rail_engaged.py; docs/fidelity.md, session 26).
+  STEP=(--config rail_stale_test=in_step)
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R19[@]}" --out runs/walk-instep-seed$s; done
+  $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${R19[@]}" --out runs/fast-instep-seed2
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then

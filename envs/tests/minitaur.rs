@@ -788,6 +788,26 @@ fn a_deeper_stale_depth_engages_the_rails_less_often() {
 }
 
 #[test]
+fn the_in_step_stale_test_engages_less_often_than_after_the_step() {
+    // Tested at the bodies' poses after the step, a kept point also carries
+    // the step's own motion along its stored normal; tested where the step's
+    // narrow phase saw it (where Bullet's solver pushes), it engages 2-10 times
+    // less often on the same TG (docs/fidelity.md, session 26).
+    let mut in_step = stale_rails("rail_stale_depth", 1e-6);
+    in_step.push(("rail_stale_test", Value::Text("in_step".to_owned())));
+    let (after, during) =
+        (ground_rail_engaged(&stale_rails("rail_stale_depth", 1e-6), 3.0), ground_rail_engaged(&in_step, 3.0));
+    eprintln!("engaged after a control step: {after:.2} tested after the step, {during:.2} in it");
+    assert!(during > 0.0, "in_step never engages");
+    assert!(during < 0.7 * after, "in_step engages after {during:.2} of steps against {after:.2}");
+    // It needs the stale trigger.
+    let kind = MinitaurKind::new();
+    let o: Overrides = [("rail_stale_test".to_owned(), Value::Text("in_step".to_owned()))].into_iter().collect();
+    let err = Minitaur::new(&kind.schema().resolve(&o).unwrap()).unwrap_err().to_string();
+    assert!(err.contains("rail_stale_test") && err.contains("rail_stick_trigger=stale"), "{err}");
+}
+
+#[test]
 fn the_stale_trigger_needs_bullet_rail_contacts() {
     let kind = MinitaurKind::new();
     let o: Overrides = [

@@ -85,3 +85,20 @@ fn a_restored_minitaur_with_bullet_rail_contacts_continues_bit_for_bit() {
     ]);
     check("minitaur", o, 300, 1000);
 }
+
+#[test]
+fn a_restored_minitaur_with_the_in_step_stale_brake_continues_bit_for_bit() {
+    // rail_stale_test=in_step records each rail pair's deepest point during a
+    // step, for the next step's brake: a snapshot carries the record too.
+    let o = Overrides::from([
+        ("episode_seconds".to_owned(), Value::Number(20.0)),
+        ("contact_recycling".to_owned(), Value::Flag(false)),
+        ("rail_clearance".to_owned(), Value::Number(0.000038)),
+        ("rail_manifold".to_owned(), Value::Text("bullet".to_owned())),
+        ("rail_stick_trigger".to_owned(), Value::Text("stale".to_owned())),
+        ("rail_stale_test".to_owned(), Value::Text("in_step".to_owned())),
+        ("rail_point_source".to_owned(), Value::Text("bullet".to_owned())),
+        ("rail_brake_torque".to_owned(), Value::Number(8.0)),
+    ]);
+    check("minitaur", o, 300, 1000);
+}

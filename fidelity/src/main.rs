@@ -116,6 +116,12 @@ enum Command {
         /// Time standing at pi/2 before the replay (s).
         #[arg(long, default_value_t = 0.5)]
         settle: f64,
+        /// Also write the back inboard upper links' and their rail plates'
+        /// box poses before every physics step to this file, in
+        /// `rail_poses.py`'s format (`force`: 1 where the hip engaged after
+        /// the step), for `rail-replay` and for comparing the motion.
+        #[arg(long)]
+        rail_poses: Option<PathBuf>,
     },
     /// Run this model's Bullet-style rail points (`rail_manifold=bullet`) on
     /// recorded motion: a JSON file from `rail_poses.py` with `pairs` (motor ->
@@ -407,7 +413,7 @@ fn trace(c: &Config, seed: u64, random_actions: Option<u64>, scale: f64) -> Resu
     Ok(json!({"seed": seed, "x0": x0, "control_dt": spec.control_dt, "config": config, "rows": rows}))
 }
 
-fn replay(c: &Config, held: bool, settle: f64) -> Result<Json, String> {
+fn replay(c: &Config, held: bool, settle: f64, rail_poses: Option<&PathBuf>) -> Result<Json, String> {
     let mut text = String::new();
     std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).map_err(|e| format!("standard input: {e}"))?;
     let targets: Vec<[f64; 8]> =
@@ -416,6 +422,8 @@ fn replay(c: &Config, held: bool, settle: f64) -> Result<Json, String> {
     // The settings check that control_dt is a whole multiple of physics_dt.
     let repeat = (c.number("control_dt") / dt).round() as usize;
     let mut rows = Vec::with_capacity(targets.len());
+    const RAIL_HIPS: [usize; 2] = [3, 6];
+    let mut pose_steps = Vec::new();
     for t in &targets {
         let mut tau = [0.0; 8];
         let mut engaged = [0.0; 8];
@@ -423,7 +431,26 @@ fn replay(c: &Config, held: bool, settle: f64) -> Result<Json, String> {
             for (e, on) in engaged.iter_mut().zip(robot.rail_engaged_hips()) {
                 *e += f64::from(u8::from(on)) / repeat as f64;
             }
+            let before: Vec<Vec<([f32; 3], [f32; 7])>> = if rail_poses.is_some() {
+                RAIL_HIPS.iter().map(|&h| robot.rail_boxes(h)).collect()
+            } else {
+                Vec::new()
+            };
             let s = robot.step(t, None, [0.0; 3]);
+            if rail_poses.is_some() {
+                let after = robot.rail_engaged_hips();
+                let mut poses = serde_json::Map::new();
+                let mut pairs = serde_json::Map::new();
+                for (&h, boxes) in RAIL_HIPS.iter().zip(&before) {
+                    poses.insert(format!("upper{h}"), json!([boxes.first().map(|b| b.1)]));
+                    poses.insert(format!("rails{h}"), json!(boxes.iter().skip(1).map(|b| b.1).collect::<Vec<_>>()));
+                    pairs.insert(
+                        h.to_string(),
+                        json!({"force": f64::from(u8::from(after[h])), "points": 0, "min_distance": null, "detail": []}),
+                    );
+                }
+                pose_steps.push(json!({"poses": poses, "pairs": pairs}));
+            }
             for (a, b) in tau.iter_mut().zip(s) {
                 *a += b / repeat as f64;
             }
@@ -433,6 +460,22 @@ fn replay(c: &Config, held: bool, settle: f64) -> Result<Json, String> {
             "imu": robot.imu(), "base": robot.base_position(), "ground_forces": robot.ground_normal_forces(),
             "self_contact_force": robot.self_contact_force(), "self_contacts": robot.self_contacts(),
             "rail_engaged": engaged}));
+    }
+    if let Some(path) = rail_poses {
+        let mut sizes = serde_json::Map::new();
+        let mut pairs = serde_json::Map::new();
+        for h in RAIL_HIPS {
+            let boxes = robot.rail_boxes(h);
+            if boxes.is_empty() {
+                return Err("--rail-poses needs rail_manifold=bullet".to_owned());
+            }
+            let full = |b: &([f32; 3], [f32; 7])| [2.0 * b.0[0], 2.0 * b.0[1], 2.0 * b.0[2]];
+            sizes.insert(format!("upper{h}"), json!([full(&boxes[0])]));
+            sizes.insert(format!("rails{h}"), json!(boxes.iter().skip(1).map(full).collect::<Vec<_>>()));
+            pairs.insert(h.to_string(), json!([format!("upper{h}"), format!("rails{h}")]));
+        }
+        let doc = json!({"tg": "this model", "pairs": pairs, "sizes": sizes, "steps": pose_steps});
+        std::fs::write(path, doc.to_string()).map_err(|e| format!("--rail-poses {}: {e}", path.display()))?;
     }
     Ok(json!({"dt": dt, "action_repeat": repeat, "held": held, "rows": rows}))
 }
@@ -450,7 +493,9 @@ fn main() {
         Command::Trace { config, seed, random_actions, action_scale } => {
             resolve(config, &[]).and_then(|c| trace(&c, *seed, *random_actions, *action_scale))
         }
-        Command::Replay { config, held, settle } => resolve(config, &[]).and_then(|c| replay(&c, *held, *settle)),
+        Command::Replay { config, held, settle, rail_poses } => {
+            resolve(config, &[]).and_then(|c| replay(&c, *held, *settle, rail_poses.as_ref()))
+        }
         Command::RailReplay { poses, depth, prediction_distance, found_within, source, dt } => {
             rail_replay(poses, *depth, *prediction_distance, *found_within, source, *dt)
         }

@@ -136,6 +136,12 @@ pub struct PersistentRailContacts {
     found_within: f32,
     /// Where fresh points come from.
     source: PointSource,
+    /// Record each pair's deepest solver distance at the step's own poses
+    /// (`rail_stale_test=in_step`), for [`PersistentRailContacts::stale_in_step`].
+    record_in_step: bool,
+    /// Per pair, its kept points' smallest solver distance (m) in the last
+    /// step's narrow phase, after the update: what Bullet's solver sees.
+    in_step: Mutex<BTreeMap<Key, f32>>,
 }
 
 /// A pair's key: collider 1's and collider 2's handles as (index, generation).
@@ -157,12 +163,54 @@ impl PersistentRailContacts {
 
     /// The same, with fresh points counting as found within `found_within` (m).
     pub fn with_found_within(rails: Vec<ColliderHandle>, source: PointSource, found_within: f32) -> Self {
-        Self { rails, points: Mutex::default(), found_within, source }
+        Self { rails, points: Mutex::default(), found_within, source, record_in_step: false, in_step: Mutex::default() }
+    }
+
+    /// Also record each pair's deepest point at the step's own poses
+    /// (`rail_stale_test=in_step`; part of the saved state then).
+    #[must_use]
+    pub fn recording_in_step(mut self) -> Self {
+        self.record_in_step = true;
+        self
+    }
+
+    fn lock_in_step(&self) -> std::sync::MutexGuard<'_, BTreeMap<Key, f32>> {
+        self.in_step.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// Forgets the last step's record; the robot calls it before each step, so
+    /// a pair the narrow phase no longer visits counts as not stale.
+    pub fn begin_step(&self) {
+        if self.record_in_step {
+            self.lock_in_step().clear();
+        }
+    }
+
+    /// The upper links' colliders whose pair, in the last step's narrow phase
+    /// after its update, held a point more than `depth` (m) closer along its
+    /// stored normal than when found: the step in which Bullet's solver pushes,
+    /// tested at that step's poses (`rail_stale_test=in_step`), where
+    /// [`PersistentRailContacts::stale_colliders`] tests the bodies' poses
+    /// after the step.
+    pub fn stale_in_step(&self, depth: f32) -> Vec<ColliderHandle> {
+        self.lock_in_step()
+            .iter()
+            .filter(|&(_, &d)| d < -depth)
+            .map(|(k, _)| {
+                let (c1, c2) = (ColliderHandle::from_raw_parts(k[0], k[1]), ColliderHandle::from_raw_parts(k[2], k[3]));
+                if self.rails.contains(&c1) { c2 } else { c1 }
+            })
+            .collect()
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, BTreeMap<Key, Vec<Point>>> {
         // A panic while locked leaves consistent data (each update is whole).
         self.points.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// The rail plates' colliders.
+    pub fn rails(&self) -> &[ColliderHandle] {
+        &self.rails
     }
 
     /// How many points are stored, over every pair (for tests).
@@ -193,7 +241,13 @@ impl PersistentRailContacts {
     /// The stored points as bytes (part of a robot's physics state).
     pub fn save(&self) -> Vec<u8> {
         let saved: Saved = self.lock().iter().map(|(k, v)| (*k, v.clone())).collect();
-        bincode::serde::encode_to_vec(&saved, bincode::config::standard()).expect("stored points always serialise")
+        let mut out =
+            bincode::serde::encode_to_vec(&saved, bincode::config::standard()).expect("stored points always serialise");
+        if self.record_in_step {
+            let rec: Vec<(Key, f32)> = self.lock_in_step().iter().map(|(k, d)| (*k, *d)).collect();
+            out.extend(bincode::serde::encode_to_vec(&rec, bincode::config::standard()).expect("a record serialises"));
+        }
+        out
     }
 
     /// Restores what [`PersistentRailContacts::save`] wrote at the start of
@@ -210,7 +264,16 @@ impl PersistentRailContacts {
             return Err("rail contact points: not a Bullet manifold (more than 4 points, or not finite)".into());
         }
         *self.lock() = saved.into_iter().collect();
-        Ok(used)
+        if !self.record_in_step {
+            return Ok(used);
+        }
+        let (rec, more): (Vec<(Key, f32)>, usize) = bincode::serde::decode_from_slice(&bytes[used..], limits)
+            .map_err(|e| format!("rail contact in-step record: {e}"))?;
+        if rec.iter().any(|(_, d)| !d.is_finite()) {
+            return Err("rail contact in-step record: not finite".into());
+        }
+        *self.lock_in_step() = rec.into_iter().collect();
+        Ok(used + more)
     }
 }
 
@@ -316,6 +379,9 @@ impl PhysicsHooks for PersistentRailContacts {
         let mut order: Vec<(f32, usize)> =
             stored.iter().enumerate().map(|(i, p)| (p.solver_distance(&pose1, &pose2), i)).collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if self.record_in_step {
+            self.lock_in_step().insert(key, order[0].0);
+        }
         let slots = m.solver_contacts.len().min(order.len());
         if slots == 0 {
             return;
@@ -568,6 +634,26 @@ mod tests {
         assert_eq!(bullet[9].points[0], 0);
         // Overlapping, both find points.
         assert!(held(-2e-6, 0.3, 10, PointSource::Bullet, 0.0)[9].points[0] > 0);
+    }
+
+    #[test]
+    fn the_in_step_record_survives_a_save_and_a_load() {
+        let (link, rail) = (ColliderHandle::from_raw_parts(3, 0), ColliderHandle::from_raw_parts(7, 0));
+        let hook = super::PersistentRailContacts::new(vec![rail], PointSource::Solver).recording_in_step();
+        hook.lock_in_step().insert(super::key(link, rail), -5e-6);
+        assert_eq!(hook.stale_in_step(1e-6), vec![link]);
+        assert!(hook.stale_in_step(1e-5).is_empty());
+        let bytes = hook.save();
+        let back = super::PersistentRailContacts::new(vec![rail], PointSource::Solver).recording_in_step();
+        assert_eq!(back.load(&bytes).unwrap(), bytes.len());
+        assert_eq!(back.stale_in_step(1e-6), vec![link]);
+        // A hook without the record reads only the points, and one with it
+        // refuses bytes without the record.
+        let plain = super::PersistentRailContacts::new(vec![rail], PointSource::Solver);
+        assert!(plain.load(&bytes).unwrap() < bytes.len());
+        assert!(back.load(&plain.save()).is_err());
+        back.begin_step();
+        assert!(back.stale_in_step(0.0).is_empty(), "a step begins with no record");
     }
 
     #[test]

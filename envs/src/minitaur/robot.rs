@@ -256,6 +256,11 @@ pub struct ModelOptions {
     /// (session 24), or the full contact polygon culled as Bullet's box-box
     /// detector culls it (session 26).
     pub rail_point_source: super::manifold::PointSource,
+    /// Test the stale trigger at the poses the step's narrow phase saw, after
+    /// its update (where Bullet's solver pushes), instead of at the bodies'
+    /// poses after the step, which adds one step's motion along each stored
+    /// normal (`rail_stale_test`, session 26).
+    pub rail_stale_in_step: bool,
 }
 
 /// A sprung foot's mass (kg), taken from its lower link's.
@@ -287,6 +292,7 @@ impl ModelOptions {
         rail_brake_torque: 0.0,
         rail_stale_depth: super::manifold::STALE_DEPTH,
         rail_point_source: super::manifold::PointSource::Solver,
+        rail_stale_in_step: false,
     };
 }
 
@@ -314,6 +320,7 @@ impl Default for ModelOptions {
             rail_brake_torque: 0.0,
             rail_stale_depth: super::manifold::STALE_DEPTH,
             rail_point_source: super::manifold::PointSource::Solver,
+            rail_stale_in_step: false,
         }
     }
 }
@@ -680,7 +687,8 @@ impl Robot {
         }
         let rail_contacts = model
             .persistent_rail_contacts
-            .then(|| super::manifold::PersistentRailContacts::new(rails, model.rail_point_source));
+            .then(|| super::manifold::PersistentRailContacts::new(rails, model.rail_point_source))
+            .map(|h| if model.rail_stale_in_step { h.recording_in_step() } else { h });
         Self {
             world,
             chassis,
@@ -866,7 +874,10 @@ impl Robot {
             self.brake_hips_on_the_rails();
         }
         match &self.rail_contacts {
-            Some(hooks) => self.world.step_with_events(hooks, &()),
+            Some(hooks) => {
+                hooks.begin_step();
+                self.world.step_with_events(hooks, &());
+            }
             None => self.world.step(),
         }
         if self.config.model.rail_stick > 0.0 {
@@ -889,11 +900,13 @@ impl Robot {
         let trigger = self.config.model.rail_stick_trigger;
         if trigger == RailStickTrigger::Stale {
             if let Some(rails) = &self.rail_contacts {
-                for c in rails.stale_colliders(
-                    &self.world.bodies,
-                    &self.world.colliders,
-                    self.config.model.rail_stale_depth as f32,
-                ) {
+                let depth = self.config.model.rail_stale_depth as f32;
+                let stale = if self.config.model.rail_stale_in_step {
+                    rails.stale_in_step(depth)
+                } else {
+                    rails.stale_colliders(&self.world.bodies, &self.world.colliders, depth)
+                };
+                for c in stale {
                     let parent = self.world.colliders.get(c).and_then(Collider::parent);
                     if let Some(u) = self.uppers.iter().position(|&h| Some(h) == parent) {
                         engaged[u] = true;
@@ -979,6 +992,39 @@ impl Robot {
         out.extend_from_slice(&world);
         if let Some(rails) = &self.rail_contacts {
             out.extend_from_slice(&rails.save());
+        }
+        out
+    }
+
+    /// For `pmtg-fidelity replay --rail-poses`: motor `hip`'s upper link's box
+    /// and the rail plates on its side of the chassis (with
+    /// [`ModelOptions::persistent_rail_contacts`]), each as its half extents
+    /// and its world pose (x, y, z, quaternion x, y, z, w); the link first.
+    pub fn rail_boxes(&self, hip: usize) -> Vec<([f32; 3], [f32; 7])> {
+        let Some(rails) = &self.rail_contacts else { return Vec::new() };
+        let chassis = *self.world.bodies[self.chassis].position();
+        let side = |c: &Collider| chassis.inverse_transform_point(c.position().translation).y;
+        let as_box = |c: &Collider| {
+            let h = c.shape().as_cuboid().map_or(Vector::ZERO, |b| b.half_extents);
+            let p = c.position();
+            let (t, q) = (p.translation, p.rotation);
+            ([h.x, h.y, h.z], [t.x, t.y, t.z, q.x, q.y, q.z, q.w])
+        };
+        let mut out = Vec::new();
+        let link: Vec<&Collider> = self.world.bodies[self.uppers[hip]]
+            .colliders()
+            .iter()
+            .filter_map(|&c| self.world.colliders.get(c))
+            .collect();
+        let Some(first) = link.first() else { return out };
+        let y = side(first);
+        out.push(as_box(first));
+        for &r in rails.rails() {
+            if let Some(c) = self.world.colliders.get(r)
+                && side(c).signum() == y.signum()
+            {
+                out.push(as_box(c));
+            }
         }
         out
     }

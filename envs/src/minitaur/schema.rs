@@ -208,6 +208,12 @@ impl MinitaurKind {
                         "solver",
                         &["solver", "bullet"],
                     ),
+                    K::choice(
+                        "rail_stale_test",
+                        "with rail_stick_trigger=stale, at which poses a kept rail point is tested: after_step, the bodies' poses after the physics step, which adds the step's own motion along each stored normal (sessions 24-25); in_step, the poses the step's narrow phase saw, after its update, where Bullet's solver pushes: on the same motion, after_step engages 2-10 times as often (docs/fidelity.md, session 26)",
+                        "after_step",
+                        &["after_step", "in_step"],
+                    ),
                     K::number(
                         "ground_contact_damping_ratio",
                         "damping ratio of the soft foot-ground contact",

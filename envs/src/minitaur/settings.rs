@@ -133,6 +133,13 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             "stale engages where the rail contact's persistent points have turned stale; set rail_manifold=bullet with it".to_owned(),
         ));
     }
+    if c.choice("rail_stale_test") == "in_step" && c.choice("rail_stick_trigger") != "stale" {
+        return Err(invalid(
+            "rail_stale_test",
+            "in_step chooses when the stale trigger tests the rail points; set rail_stick_trigger=stale with it"
+                .to_owned(),
+        ));
+    }
     if c.choice("rail_point_source") == "bullet" && c.choice("rail_manifold") != "bullet" {
         return Err(invalid(
             "rail_point_source",
@@ -191,6 +198,7 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             } else {
                 super::manifold::PointSource::Solver
             },
+            rail_stale_in_step: c.choice("rail_stale_test") == "in_step",
         },
         ..RobotConfig::default()
     })
