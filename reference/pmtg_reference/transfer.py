@@ -147,6 +147,15 @@ def nominal(policy: Path, out_dir: Path) -> Path:
     return out
 
 
+def slow_walk_rows(files, out_dir: Path):
+    """The slow-walk rows (bar 0.08) of committed transfer JSON files
+    (repo-relative paths), and each row's policy with its randomisation
+    dropped (`nominal`, written to `out_dir`), by path: what the session
+    diagnostics that re-evaluate committed files start from."""
+    rows = [r for f in files for r in json.loads((REPO / f).read_text()) if r["bar"] <= 0.08]
+    return rows, {r["path"]: nominal(REPO / r["path"], out_dir) for r in rows}
+
+
 def cell(rs, bar) -> str:
     errs = [r["speed_error"] for r in rs]
     falls = sum(r["fell"] for r in rs)

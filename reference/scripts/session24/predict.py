@@ -5,7 +5,6 @@
 # against the reference's (Spearman), with the files that meet the bar in 3 of 3 episodes and the falls counted.
 #   cd reference && PYTHONPATH=. ../.venv-ref/bin/python scripts/session24/predict.py [--jobs 2]
 import concurrent.futures as cf
-import json
 import sys
 import tempfile
 from pathlib import Path
@@ -40,13 +39,8 @@ def rank(x):
 
 def main():
     jobs = int(sys.argv[sys.argv.index("--jobs") + 1]) if "--jobs" in sys.argv else 1
-    rows = []
-    for f in FILES:
-        for r in json.loads((REPO / f).read_text()):
-            if r["bar"] <= 0.08:
-                rows.append(r)
     tmp = tempfile.TemporaryDirectory()
-    nominal = {r["path"]: T.nominal(REPO / r["path"], Path(tmp.name)) for r in rows}
+    rows, nominal = T.slow_walk_rows(FILES, Path(tmp.name))
     there_err = np.array([np.mean([e["speed_error"] for e in r["there"]]) for r in rows])
     there_met = np.array([sum((not e["fell"]) and e["speed_error"] <= 0.08 for e in r["there"]) == 3 for r in rows])
     there_falls = np.array([sum(e["fell"] for e in r["there"]) for r in rows])

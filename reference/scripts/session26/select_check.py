@@ -5,7 +5,6 @@
 # fewer falls, then the lower mean error) is set beside always taking the best or the final file.
 #   cd reference && PYTHONPATH=. ../.venv-ref/bin/python scripts/session26/select_check.py [--jobs 2] [--brake 8]
 import concurrent.futures as cf
-import json
 import sys
 import tempfile
 from pathlib import Path
@@ -37,13 +36,8 @@ def main():
     jobs = int(sys.argv[sys.argv.index("--jobs") + 1]) if "--jobs" in sys.argv else 1
     brake = sys.argv[sys.argv.index("--brake") + 1] if "--brake" in sys.argv else "8"
     config = BULLET + (f"rail_brake_torque={brake}",)
-    rows = []
-    for f in FILES:
-        for r in json.loads((REPO / f).read_text()):
-            if r["bar"] <= 0.08:
-                rows.append(r)
     tmp = tempfile.TemporaryDirectory()
-    nominal = {r["path"]: T.nominal(REPO / r["path"], Path(tmp.name)) for r in rows}
+    rows, nominal = T.slow_walk_rows(FILES, Path(tmp.name))
     seeds = TRANSFER_SEEDS + HELD_OUT
     todo = [("here", str(nominal[r["path"]]), s, config) for r in rows for s in seeds]
     with cf.ProcessPoolExecutor(jobs) as ex:
