@@ -234,7 +234,13 @@ impl TrainState {
 
     /// Runs the evaluation episode of the current policy.
     pub fn evaluate(&self, backend: &mut dyn Backend, seed: u64) -> Result<Eval, String> {
-        let job = Job { params: self.weights.clone(), seed, record: true };
+        self.evaluate_params(backend, self.weights.clone(), seed)
+    }
+
+    /// Runs the evaluation episode of `params` with this run's normaliser
+    /// (the averaged policy's, say).
+    pub fn evaluate_params(&self, backend: &mut dyn Backend, params: Vec<f64>, seed: u64) -> Result<Eval, String> {
+        let job = Job { params, seed, record: true };
         let r = backend.run(&[job], &self.frozen())?;
         Ok(Eval::of(&r[0], &backend.spec().info_keys))
     }

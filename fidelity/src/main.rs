@@ -164,11 +164,8 @@ fn rail_replay(
     dt: f64,
 ) -> Result<Json, String> {
     use pmtg_envs::minitaur::manifold::{PointSource, ReplayBox, replay_rail_contacts};
-    let point_source = match source {
-        "solver" => PointSource::Solver,
-        "bullet" => PointSource::Bullet,
-        other => return Err(format!("--source: {other:?} is not one of solver, bullet")),
-    };
+    let point_source =
+        PointSource::from_name(source).ok_or_else(|| format!("--source: {source:?} is not one of solver, bullet"))?;
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let doc: Json = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
     let bad = |what: &str| format!("{}: {what}", path.display());
@@ -419,6 +416,9 @@ fn replay(c: &Config, held: bool, settle: f64, rail_poses: Option<&PathBuf>) -> 
     let targets: Vec<[f64; 8]> =
         serde_json::from_str(&text).map_err(|e| format!("standard input: not a JSON list of 8-vectors: {e}"))?;
     let (mut robot, dt) = robot_at_rest(c, held, settle)?;
+    if rail_poses.is_some() && robot.rail_boxes(3).is_empty() {
+        return Err("--rail-poses needs rail_manifold=bullet".to_owned());
+    }
     // The settings check that control_dt is a whole multiple of physics_dt.
     let repeat = (c.number("control_dt") / dt).round() as usize;
     let mut rows = Vec::with_capacity(targets.len());
@@ -466,9 +466,6 @@ fn replay(c: &Config, held: bool, settle: f64, rail_poses: Option<&PathBuf>) -> 
         let mut pairs = serde_json::Map::new();
         for h in RAIL_HIPS {
             let boxes = robot.rail_boxes(h);
-            if boxes.is_empty() {
-                return Err("--rail-poses needs rail_manifold=bullet".to_owned());
-            }
             let full = |b: &([f32; 3], [f32; 7])| [2.0 * b.0[0], 2.0 * b.0[1], 2.0 * b.0[2]];
             sizes.insert(format!("upper{h}"), json!([full(&boxes[0])]));
             sizes.insert(format!("rails{h}"), json!(boxes.iter().skip(1).map(full).collect::<Vec<_>>()));

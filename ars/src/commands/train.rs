@@ -201,8 +201,7 @@ pub fn run(a: TrainArgs) -> Result<(), String> {
     if state.finished()
         && let Some(avg) = state.averaged_params()
     {
-        let avg_state = crate::trainer::TrainState { weights: avg, ..state.clone() };
-        let e = avg_state.evaluate(backend.as_mut(), state.hyper.eval_seed)?;
+        let e = state.evaluate_params(backend.as_mut(), avg, state.hyper.eval_seed)?;
         let verdict = match bar_speed {
             Some(b) if meets(&e, Some(b)) => " [meets the bar]",
             Some(_) => " [bar not met]",

@@ -78,6 +78,17 @@ pub enum PointSource {
     Bullet,
 }
 
+impl PointSource {
+    /// The `rail_point_source` choice of this name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "solver" => Some(Self::Solver),
+            "bullet" => Some(Self::Bullet),
+            _ => None,
+        }
+    }
+}
+
 /// One stored contact point.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 struct Point {
@@ -407,12 +418,15 @@ fn cull_points(points: Vec<(Vector, Vector, f32)>, normal: Vector) -> Vec<(Vecto
     let (u, v) = normal.any_orthonormal_pair();
     let n = points.len() as f32;
     let centre = points.iter().fold(Vector::ZERO, |c, p| c + p.0) / n;
-    let angle = |p: &(Vector, Vector, f32)| {
-        let d = p.0 - centre;
-        d.dot(v).atan2(d.dot(u))
-    };
+    let angles: Vec<f32> = points
+        .iter()
+        .map(|p| {
+            let d = p.0 - centre;
+            d.dot(v).atan2(d.dot(u))
+        })
+        .collect();
     let deepest = (0..points.len()).min_by(|&a, &b| points[a].2.total_cmp(&points[b].2)).unwrap_or(0);
-    let a0 = angle(&points[deepest]);
+    let a0 = angles[deepest];
     let mut chosen = vec![deepest];
     for j in 1..MAX_POINTS {
         let mut a = a0 + j as f32 * std::f32::consts::TAU / MAX_POINTS as f32;
@@ -421,7 +435,7 @@ fn cull_points(points: Vec<(Vector, Vector, f32)>, normal: Vector) -> Vec<(Vecto
         }
         let best = (0..points.len()).filter(|i| !chosen.contains(i)).min_by(|&x, &y| {
             let diff = |i: usize| {
-                let d = (angle(&points[i]) - a).abs();
+                let d = (angles[i] - a).abs();
                 if d > std::f32::consts::PI { std::f32::consts::TAU - d } else { d }
             };
             diff(x).total_cmp(&diff(y))
@@ -508,7 +522,8 @@ pub struct ReplayStep {
 /// and this bookkeeping, and the steps where its points go stale set beside
 /// the reference's forced steps (`reference/scripts/session26/rail_poses.py`,
 /// `pmtg-fidelity rail-replay`). The solver's pushes are undone by the next
-/// step's poses; the stale test is made at the step's own poses. Fresh points
+/// step's poses; the stale test is the robot's `rail_stale_test=in_step`, at
+/// the step's own poses. Fresh points
 /// count as found within `found_within` (m; the robot's [`FOUND_WITHIN`] is
 /// for its plates 8 um off the links, the reference's are coplanar).
 pub fn replay_rail_contacts(
@@ -539,7 +554,7 @@ pub fn replay_rail_contacts(
         colliders.push(c);
     }
     let rails: Vec<ColliderHandle> = boxes.iter().zip(&colliders).filter(|(b, _)| b.rail).map(|(_, &c)| c).collect();
-    let hook = PersistentRailContacts::with_found_within(rails, source, found_within);
+    let hook = PersistentRailContacts::with_found_within(rails, source, found_within).recording_in_step();
     let place = |world: &mut PhysicsWorld, step: &[Pose]| {
         for (&h, pose) in bodies.iter().zip(step) {
             if let Some(b) = world.bodies.get_mut(h) {
@@ -563,9 +578,9 @@ pub fn replay_rail_contacts(
             .collect();
         let step = &step[..];
         place(&mut world, step);
+        hook.begin_step();
         world.step_with_events(&hook, &());
-        place(&mut world, step);
-        let stale = hook.stale_colliders(&world.bodies, &world.colliders, depth);
+        let stale = hook.stale_in_step(depth);
         let mut row = ReplayStep {
             stale: colliders.iter().map(|c| stale.contains(c)).collect(),
             points: vec![0; boxes.len()],

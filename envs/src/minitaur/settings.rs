@@ -193,11 +193,9 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             persistent_rail_contacts: c.choice("rail_manifold") == "bullet",
             rail_brake_torque: c.number("rail_brake_torque"),
             rail_stale_depth: c.number("rail_stale_depth"),
-            rail_point_source: if c.choice("rail_point_source") == "bullet" {
-                super::manifold::PointSource::Bullet
-            } else {
-                super::manifold::PointSource::Solver
-            },
+            // The schema admits only the choice's names.
+            rail_point_source: super::manifold::PointSource::from_name(c.choice("rail_point_source"))
+                .unwrap_or_default(),
             rail_stale_in_step: c.choice("rail_stale_test") == "in_step",
         },
         ..RobotConfig::default()
