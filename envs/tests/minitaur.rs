@@ -808,6 +808,41 @@ fn the_in_step_stale_test_engages_less_often_than_after_the_step() {
 }
 
 #[test]
+fn the_stale_lead_runs_the_in_step_test_towards_the_after_step_one() {
+    // rail_stale_lead blends each rail pair's deepest kept point from the
+    // step's own poses (0: in_step) to the bodies' poses after the step (1:
+    // the after-step test on the pairs the step visited); with the 8 N m brake
+    // the reference's walk-s2 share lies between the two (docs/fidelity.md,
+    // session 27).
+    let mut in_step = stale_rails("rail_stale_depth", 1e-6);
+    in_step.push(("rail_stale_test", Value::Text("in_step".to_owned())));
+    let at = |lead: f64| {
+        let mut pairs = in_step.clone();
+        pairs.push(("rail_stale_lead", Value::Number(lead)));
+        ground_rail_engaged(&pairs, 3.0)
+    };
+    let (zero, half, one) = (at(0.0), at(0.5), at(1.0));
+    let (during, after) =
+        (ground_rail_engaged(&in_step, 3.0), ground_rail_engaged(&stale_rails("rail_stale_depth", 1e-6), 3.0));
+    eprintln!(
+        "engaged after a control step: lead 0 {zero:.3}, 0.5 {half:.3}, 1 {one:.3}; in_step {during:.3}, after_step {after:.3}"
+    );
+    assert_eq!(zero.to_bits(), during.to_bits(), "lead 0 is not the in-step test");
+    assert!(zero < half && half < one, "the share does not grow with the lead: {zero:.3}, {half:.3}, {one:.3}");
+    assert!(
+        (one - after).abs() <= 0.05 * after,
+        "lead 1 engages after {one:.3} of steps, the after-step test {after:.3}"
+    );
+    // It needs the in-step test, set or randomised.
+    let kind = MinitaurKind::new();
+    for key in ["rail_stale_lead", "randomize_rail_stale_lead"] {
+        let o: Overrides = stale_rails(key, 0.5).into_iter().map(|(k, v)| (k.to_owned(), v)).collect();
+        let err = Minitaur::new(&kind.schema().resolve(&o).unwrap()).unwrap_err().to_string();
+        assert!(err.contains("rail_stale_lead") && err.contains("rail_stale_test=in_step"), "{key}: {err}");
+    }
+}
+
+#[test]
 fn the_stale_trigger_needs_bullet_rail_contacts() {
     let kind = MinitaurKind::new();
     let o: Overrides = [

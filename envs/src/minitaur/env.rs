@@ -324,6 +324,7 @@ impl Minitaur {
                 RandomKey::RailStick => robot.model.rail_stick = v,
                 RandomKey::RailBrakeTorque => robot.model.rail_brake_torque = v,
                 RandomKey::RailStaleDepth => robot.model.rail_stale_depth = v,
+                RandomKey::RailStaleLead => robot.model.rail_stale_lead = v,
             }
         }
         (robot, ep)

@@ -163,6 +163,23 @@ fn key(c1: ColliderHandle, c2: ColliderHandle) -> Key {
     [i1, g1, i2, g2]
 }
 
+/// The two colliders of a pair's key ([`key`]'s inverse).
+fn handles(k: &Key) -> (ColliderHandle, ColliderHandle) {
+    (ColliderHandle::from_raw_parts(k[0], k[1]), ColliderHandle::from_raw_parts(k[2], k[3]))
+}
+
+/// The smallest solver distance of a pair's kept `points` at the bodies'
+/// current poses; `None` if it has none or a collider or body is gone.
+fn deepest_now(bodies: &RigidBodySet, colliders: &ColliderSet, k: &Key, points: &[Point]) -> Option<f32> {
+    let pose = |c: ColliderHandle| {
+        let body = colliders.get(c)?.parent()?;
+        Some(*bodies.get(body)?.position())
+    };
+    let (c1, c2) = handles(k);
+    let (pose1, pose2) = (pose(c1)?, pose(c2)?);
+    points.iter().map(|p| p.solver_distance(&pose1, &pose2)).reduce(f32::min)
+}
+
 /// What [`PersistentRailContacts::save`] writes.
 type Saved = Vec<(Key, Vec<Point>)>;
 
@@ -204,14 +221,40 @@ impl PersistentRailContacts {
     /// [`PersistentRailContacts::stale_colliders`] tests the bodies' poses
     /// after the step.
     pub fn stale_in_step(&self, depth: f32) -> Vec<ColliderHandle> {
-        self.lock_in_step()
-            .iter()
-            .filter(|&(_, &d)| d < -depth)
-            .map(|(k, _)| {
-                let (c1, c2) = (ColliderHandle::from_raw_parts(k[0], k[1]), ColliderHandle::from_raw_parts(k[2], k[3]));
-                if self.rails.contains(&c1) { c2 } else { c1 }
-            })
-            .collect()
+        self.lock_in_step().iter().filter(|&(_, &d)| d < -depth).map(|(k, _)| self.link_of(k)).collect()
+    }
+
+    /// A pair's upper link: its collider that is not a rail plate.
+    fn link_of(&self, k: &Key) -> ColliderHandle {
+        let (c1, c2) = handles(k);
+        if self.rails.contains(&c1) { c2 } else { c1 }
+    }
+
+    /// [`PersistentRailContacts::stale_in_step`] run `lead` of a physics step
+    /// ahead (`rail_stale_lead`, 0-1): of each pair the last step's narrow phase
+    /// visited, its deepest kept point's distance blended from the step's own
+    /// poses (weight `1 - lead`) to the bodies' poses after the step (weight
+    /// `lead`). At 0 it is the in-step test; at 1 the after-step test
+    /// ([`PersistentRailContacts::stale_colliders`]) on the visited pairs.
+    pub fn stale_ahead(
+        &self,
+        bodies: &RigidBodySet,
+        colliders: &ColliderSet,
+        depth: f32,
+        lead: f32,
+    ) -> Vec<ColliderHandle> {
+        if lead == 0.0 {
+            return self.stale_in_step(depth);
+        }
+        let points = self.lock();
+        let mut out = Vec::new();
+        for (k, &in_step) in self.lock_in_step().iter() {
+            let after = points.get(k).and_then(|kept| deepest_now(bodies, colliders, k, kept)).unwrap_or(in_step);
+            if (1.0 - lead) * in_step + lead * after < -depth {
+                out.push(self.link_of(k));
+            }
+        }
+        out
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, BTreeMap<Key, Vec<Point>>> {
@@ -234,19 +277,11 @@ impl PersistentRailContacts {
     /// found, at the bodies' current poses: where Bullet's solver would push
     /// on the link.
     pub fn stale_colliders(&self, bodies: &RigidBodySet, colliders: &ColliderSet, depth: f32) -> Vec<ColliderHandle> {
-        let pose = |c: ColliderHandle| {
-            let body = colliders.get(c)?.parent()?;
-            Some(*bodies.get(body)?.position())
-        };
-        let mut out = Vec::new();
-        for (&k, points) in self.lock().iter() {
-            let (c1, c2) = (ColliderHandle::from_raw_parts(k[0], k[1]), ColliderHandle::from_raw_parts(k[2], k[3]));
-            let (Some(pose1), Some(pose2)) = (pose(c1), pose(c2)) else { continue };
-            if points.iter().any(|p| p.solver_distance(&pose1, &pose2) < -depth) {
-                out.push(if self.rails.contains(&c1) { c2 } else { c1 });
-            }
-        }
-        out
+        self.lock()
+            .iter()
+            .filter(|&(k, points)| deepest_now(bodies, colliders, k, points).is_some_and(|d| d < -depth))
+            .map(|(k, _)| self.link_of(k))
+            .collect()
     }
 
     /// The stored points as bytes (part of a robot's physics state).
@@ -589,7 +624,7 @@ pub fn replay_rail_contacts(
         };
         let pose = |c: ColliderHandle| colliders.iter().position(|&x| x == c).map(|i| (i, step[i]));
         for (k, pts) in hook.lock().iter() {
-            let (c1, c2) = (ColliderHandle::from_raw_parts(k[0], k[1]), ColliderHandle::from_raw_parts(k[2], k[3]));
+            let (c1, c2) = handles(k);
             let (Some((i1, p1)), Some((i2, p2))) = (pose(c1), pose(c2)) else { continue };
             let link = if boxes[i1].rail { i2 } else { i1 };
             row.points[link] += pts.len();
@@ -649,6 +684,36 @@ mod tests {
         assert_eq!(bullet[9].points[0], 0);
         // Overlapping, both find points.
         assert!(held(-2e-6, 0.3, 10, PointSource::Bullet, 0.0)[9].points[0] > 0);
+    }
+
+    #[test]
+    fn the_stale_lead_blends_the_in_step_record_towards_the_poses_after_the_step() {
+        // A link 2 um into a plate, found at 0 um: 2 um stale at the poses
+        // after the step, against an in-step record of 0.5 um.
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let b_link = bodies.insert(RigidBodyBuilder::fixed());
+        let b_rail = bodies.insert(RigidBodyBuilder::fixed());
+        let link = colliders.insert_with_parent(ColliderBuilder::cuboid(0.05, 0.005, 0.005), b_link, &mut bodies);
+        let rail = colliders.insert_with_parent(ColliderBuilder::cuboid(0.17, 0.005, 0.02), b_rail, &mut bodies);
+        let hook = super::PersistentRailContacts::new(vec![rail], PointSource::Solver).recording_in_step();
+        let k = super::key(link, rail);
+        // On the link at its origin, on the rail 2 um beyond it along the
+        // normal (+y from link to rail): the rail's point lies inside the link.
+        let point = Point { local1: [0.0, 0.0, 0.0], local2: [0.0, -2e-6, 0.0], normal: [0.0, 1.0, 0.0], found: 0.0 };
+        hook.lock().insert(k, vec![point]);
+        hook.lock_in_step().insert(k, -0.5e-6);
+        let stale = |depth: f32, lead: f32| hook.stale_ahead(&bodies, &colliders, depth, lead);
+        assert_eq!(stale(1e-6, 0.0), hook.stale_in_step(1e-6));
+        assert!(stale(1e-6, 0.0).is_empty(), "0.5 um in the step is not 1 um stale");
+        assert_eq!(stale(1e-6, 1.0), vec![link], "2 um after the step");
+        assert_eq!(stale(1e-6, 1.0), hook.stale_colliders(&bodies, &colliders, 1e-6));
+        // Blended: 0.5 (1 - lead) + 2 lead um; over 1 um from lead 1/3.
+        assert!(stale(1e-6, 0.25).is_empty());
+        assert_eq!(stale(1e-6, 0.5), vec![link]);
+        // A pair the step did not visit is not tested.
+        hook.lock_in_step().clear();
+        assert!(stale(0.0, 1.0).is_empty());
     }
 
     #[test]

@@ -13,7 +13,7 @@ pub(crate) const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisat
 
 /// The keys that may be randomised per episode, in the order their values
 /// are drawn from the episode's random stream.
-pub const RANDOMIZABLE: [&str; 15] = [
+pub const RANDOMIZABLE: [&str; 16] = [
     "friction",
     "mass_scale",
     "motor_strength",
@@ -29,6 +29,7 @@ pub const RANDOMIZABLE: [&str; 15] = [
     "rail_stick",
     "rail_brake_torque",
     "rail_stale_depth",
+    "rail_stale_lead",
 ];
 
 /// A key that may be randomised per episode, in [`RANDOMIZABLE`] order.
@@ -64,11 +65,13 @@ pub enum RandomKey {
     RailBrakeTorque,
     /// `rail_stale_depth`.
     RailStaleDepth,
+    /// `rail_stale_lead`.
+    RailStaleLead,
 }
 
 impl RandomKey {
     /// Every randomizable key, in draw order.
-    pub const ALL: [RandomKey; 15] = [
+    pub const ALL: [RandomKey; 16] = [
         RandomKey::Friction,
         RandomKey::MassScale,
         RandomKey::MotorStrength,
@@ -84,6 +87,7 @@ impl RandomKey {
         RandomKey::RailStick,
         RandomKey::RailBrakeTorque,
         RandomKey::RailStaleDepth,
+        RandomKey::RailStaleLead,
     ];
 
     /// The config key's name.

@@ -261,6 +261,11 @@ pub struct ModelOptions {
     /// poses after the step, which adds one step's motion along each stored
     /// normal (`rail_stale_test`, session 26).
     pub rail_stale_in_step: bool,
+    /// With [`ModelOptions::rail_stale_in_step`], how far (a fraction of a
+    /// physics step, 0-1) the stale test runs ahead of the step's own poses
+    /// towards the poses after it (`rail_stale_lead`, session 27): 0 is the
+    /// in-step test, 1 the after-step one on the pairs the step visited.
+    pub rail_stale_lead: f64,
 }
 
 /// A sprung foot's mass (kg), taken from its lower link's.
@@ -293,6 +298,7 @@ impl ModelOptions {
         rail_stale_depth: super::manifold::STALE_DEPTH,
         rail_point_source: super::manifold::PointSource::Solver,
         rail_stale_in_step: false,
+        rail_stale_lead: 0.0,
     };
 }
 
@@ -321,6 +327,7 @@ impl Default for ModelOptions {
             rail_stale_depth: super::manifold::STALE_DEPTH,
             rail_point_source: super::manifold::PointSource::Solver,
             rail_stale_in_step: false,
+            rail_stale_lead: 0.0,
         }
     }
 }
@@ -902,7 +909,8 @@ impl Robot {
             if let Some(rails) = &self.rail_contacts {
                 let depth = self.config.model.rail_stale_depth as f32;
                 let stale = if self.config.model.rail_stale_in_step {
-                    rails.stale_in_step(depth)
+                    let lead = self.config.model.rail_stale_lead as f32;
+                    rails.stale_ahead(&self.world.bodies, &self.world.colliders, depth, lead)
                 } else {
                     rails.stale_colliders(&self.world.bodies, &self.world.colliders, depth)
                 };

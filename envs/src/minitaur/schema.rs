@@ -215,6 +215,14 @@ impl MinitaurKind {
                         &["after_step", "in_step"],
                     ),
                     K::number(
+                        "rail_stale_lead",
+                        "with rail_stale_test=in_step, how far ahead of the step's own poses (a fraction of a physics step) the stale test looks: each rail pair's deepest kept point's distance is blended from the step's poses (1 - lead) to the bodies' poses after the step (lead); 0: in_step, 1: after_step. With the 8 N m brake the reference's walk-s2 share of forced steps lies between the two tests' (docs/fidelity.md, session 27)",
+                        0.0,
+                        0.0,
+                        1.0,
+                    )
+                    .per_episode(),
+                    K::number(
                         "ground_contact_damping_ratio",
                         "damping ratio of the soft foot-ground contact",
                         10.0,
@@ -354,6 +362,7 @@ impl MinitaurKind {
                     K::number("randomize_rail_stick", RANDOMIZE_DOC, 0.0, 0.0, 1.0),
                     K::number("randomize_rail_brake_torque", RANDOMIZE_DOC, 0.0, 0.0, 20.0),
                     K::number("randomize_rail_stale_depth", RANDOMIZE_DOC, 0.0, 0.0, 1e-4),
+                    K::number("randomize_rail_stale_lead", RANDOMIZE_DOC, 0.0, 0.0, 1.0),
                     K::integer(
                         "debug_blowup_at_step",
                         "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",

@@ -140,6 +140,14 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
                 .to_owned(),
         ));
     }
+    if (c.number("rail_stale_lead") > 0.0 || c.number("randomize_rail_stale_lead") > 0.0)
+        && c.choice("rail_stale_test") != "in_step"
+    {
+        return Err(invalid(
+            "rail_stale_lead",
+            "runs the in-step stale test ahead of the step's poses; set rail_stale_test=in_step with it".to_owned(),
+        ));
+    }
     if c.choice("rail_point_source") == "bullet" && c.choice("rail_manifold") != "bullet" {
         return Err(invalid(
             "rail_point_source",
@@ -197,6 +205,7 @@ pub fn robot_config(c: &Config) -> Result<RobotConfig, EnvError> {
             rail_point_source: super::manifold::PointSource::from_name(c.choice("rail_point_source"))
                 .unwrap_or_default(),
             rail_stale_in_step: c.choice("rail_stale_test") == "in_step",
+            rail_stale_lead: c.number("rail_stale_lead"),
         },
         ..RobotConfig::default()
     })
