@@ -122,6 +122,18 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   STEP=(--config rail_stale_test=in_step)
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R19[@]}" --out runs/walk-instep-seed$s; done
   $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${R19[@]}" --out runs/fast-instep-seed2
+  # Session 27: attempts 24 and 25, attempt 23's slow walk with the in-step test run part of a physics step ahead
+  # (rail_stale_lead). With the 8 N m brake walk-s2's back inboard hips engage in 0.12 / 0.19 of physics steps at lead 0
+  # (in_step), 0.30 / 0.27 at 0.5 and 0.39 / 0.33 at 1 (the after-step test), where the reference pushes in 0.33 / 0.23
+  # (reference/scripts/session25/rail_engaged.py --set rail_stale_lead=L; docs/fidelity.md, session 27). Attempt 24 draws
+  # the lead per episode from 0-1, spanning the reference's share; attempt 25 fixes it at 0.5, where walk-s2 matches it.
+  R24=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_lead=0:1)
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-lead-seed$s; done
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" --config rail_stale_lead=0.5 "${PI[@]}" --config sigma_ratio=0.25 "${R19[@]}" --out runs/walk-lead05-seed$s; done
+  # Attempt 24's recipe on fresh seeds 4-6 (attempt 19's transferred 4 of its 6 seeds), and its fast walk on seed 2
+  # (the fast TG falls open loop at every lead above 0; attempt 23's, at lead 0, stays up there), fixed before results.
+  for s in 4 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-lead-seed$s; done
+  $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${R24[@]}" --out runs/fast-lead-seed2
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
