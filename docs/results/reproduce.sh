@@ -134,6 +134,12 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # (the fast TG falls open loop at every lead above 0; attempt 23's, at lead 0, stays up there), fixed before results.
   for s in 4 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-lead-seed$s; done
   $A train --seed 2 "${FAST[@]}" "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${R24[@]}" --out runs/fast-lead-seed2
+  # Session 28: attempt 26, attempt 24 with the paper's randomisation of what the model cannot pin down added (friction,
+  # body mass, motor strength, latency, IMU noise, ground-contact softness) at half of session 4's widths (attempt 9's
+  # full widths, before the PI speed loop, learnt worse here and made the speed depend on the draw). Seeds 1-4, fixed in
+  # this file before their results.
+  R26=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_lead=0:1,friction=0.85:1.15,mass_scale=0.925:1.075,motor_strength=0.9:1.1,latency=0:0.01,imu_noise=0:0.01,ground_contact_frequency=65:95)
+  for s in 1 2 3 4; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R26[@]}" --out runs/walk-spec-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
