@@ -140,6 +140,12 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # this file before their results.
   R26=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_lead=0:1,friction=0.85:1.15,mass_scale=0.925:1.075,motor_strength=0.9:1.1,latency=0:0.01,imu_noise=0:0.01,ground_contact_frequency=65:95)
   for s in 1 2 3 4; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R26[@]}" --out runs/walk-spec-seed$s; done
+  # Attempt 27: attempt 26 without the latency and IMU-noise ranges. Both the nominal model here and the reference have
+  # latency 0 and no IMU noise, the low edge of attempt 26's ranges (where its policies did worst here); the four physical
+  # keys (friction, body mass, motor strength, ground-contact softness) keep the nominal model inside their ranges.
+  # Seeds 1-4, fixed in this file before their results (docs/fidelity.md, session 28).
+  R27=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_lead=0:1,friction=0.85:1.15,mass_scale=0.925:1.075,motor_strength=0.9:1.1,ground_contact_frequency=65:95)
+  for s in 1 2 3 4; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R27[@]}" --out runs/walk-phys-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
