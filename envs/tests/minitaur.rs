@@ -407,6 +407,32 @@ fn the_self_contact_cost_takes_the_link_force_off_the_reward_and_leaves_the_phys
 }
 
 #[test]
+fn the_heading_cost_takes_the_turn_off_the_reward_and_leaves_the_physics_alone() {
+    let cost = 0.05;
+    let base = [no_pushes(), ("episode_seconds", Value::Number(3.0))];
+    let mut with = base.to_vec();
+    with.push(("heading_cost", Value::Number(cost)));
+    let mut plain = Run::new(&base, 4);
+    let mut costed = Run::new(&with, 4);
+    assert_eq!(plain.env.spec(), costed.env.spec(), "a reward term: the spec does not change");
+    let (mut turned, mut taken) = (0.0f64, 0.0f64);
+    for _ in 0..300 {
+        let a = walk_action();
+        let rp = plain.env.step(&a, &mut plain.rng, &mut plain.obs, &mut plain.info);
+        let rc = costed.env.step(&a, &mut costed.rng, &mut costed.obs, &mut costed.info);
+        assert_eq!(plain.obs, costed.obs);
+        assert_eq!(plain.info, costed.info);
+        let yaw = f64::from(costed.get("yaw"));
+        let want = f64::from(rp.reward) - cost * yaw.abs();
+        assert!((f64::from(rc.reward) - want).abs() < 1e-5, "{} against {want}", rc.reward);
+        turned = turned.max(yaw.abs());
+        taken += f64::from(rp.reward) - f64::from(rc.reward);
+        assert!(!rp.terminated);
+    }
+    assert!(turned > 0.005 && taken > 0.01, "the walk never turned ({turned} rad at most, {taken} reward taken)");
+}
+
+#[test]
 fn a_rail_clearance_lifts_the_inboard_upper_links_off_the_rails() {
     // The reference's inner rail plates and inboard upper links are coplanar,
     // so the walk rubs on them; a 2 mm gap leaves the walk almost rail-free

@@ -52,7 +52,7 @@ DEFAULTS = {
     "tg_nominal_frequency": 2.690551, "tg_nominal_amplitude": 0.325257, "tg_nominal_height": -0.070604,
     "tg_swing_center": -0.044927, "tg_extension_amplitude": 0.27403, "tg_extension_difference": -0.08746,
     "tg_swing_fraction": 0.166293, "kp": 1.0, "kd": 0.02, "speed_observation_tau": 0.0,
-    "self_contact_cost": 0.0, "speed_integral_limit": 0.0, "yaw_observation": False,
+    "self_contact_cost": 0.0, "speed_integral_limit": 0.0, "yaw_observation": False, "heading_cost": 0.0,
 }
 
 
@@ -372,6 +372,9 @@ class MirrorEnv:
             # The env's training term on the reference's own link-link contacts
             # (robot-robot contact points after the step's last physics step).
             reward -= self.c["self_contact_cost"] * self.self_contact_force()
+        if self.c["heading_cost"] > 0:
+            # The env's training term on the chassis' heading after the step.
+            reward -= self.c["heading_cost"] * abs(self.heading())
         q = m.GetTrueBaseOrientation()
         fell = X.up_z(q) < FALL_UP_Z or pos[2] < self.c["fall_height"]
         tau = self.c["speed_observation_tau"]

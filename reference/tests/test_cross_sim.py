@@ -214,6 +214,24 @@ def test_the_mirror_observes_the_heading_last_as_the_env_does():
     assert turned > 0.01, turned
 
 
+def test_the_mirror_takes_the_heading_cost_off_the_reward_as_the_env_does():
+    """`heading_cost` > 0 (a training term, env.rs): each step's reward loses
+    that much per radian of the chassis' |heading| after the step."""
+    cost = 0.05
+    env = mirror.MirrorEnv({"pushes": False, "episode_seconds": 2.0, "heading_cost": cost})
+    env.reset(0)
+    turned = 0.0
+    while True:
+        _, r, term, trunc, info = env.step(np.zeros(11, dtype=np.float32))
+        yaw = env.heading()
+        assert abs(r - (env.reward(info["forward_speed"], info["target_speed"]) - cost * abs(yaw))) < 1e-12
+        turned = max(turned, abs(yaw))
+        if term or trunc:
+            break
+    env.close()
+    assert turned > 0.001, "the open-loop walk never turned: the test checks nothing"
+
+
 def test_the_mirror_takes_the_self_contact_cost_off_the_reward_as_the_env_does():
     """`self_contact_cost` > 0 (a training term, env.rs): each step's reward
     loses that much per newton of the robot's contacts with itself after the

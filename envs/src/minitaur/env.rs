@@ -34,7 +34,8 @@
 //! as the reference env's base displacement) over the step divided by the
 //! step: walking off at an angle or in a circle does not count as forward.
 //! With `self_contact_cost` > 0 (a training term, not the paper's) the step's
-//! reward also loses that much per newton of the info's `self_contact_force`.
+//! reward also loses that much per newton of the info's `self_contact_force`;
+//! with `heading_cost` > 0 (another) that much per radian of the info's `|yaw|`.
 //! Random pushes (force on the chassis, vertical up to
 //! `push_vertical_max`, horizontal up to `push_horizontal_max` in a random
 //! direction) start at seeded random times with seeded random durations.
@@ -467,6 +468,9 @@ impl Env for Minitaur {
         let mut reward = self.s.task.reward(speed, target);
         if self.s.task.contact_cost > 0.0 {
             reward -= self.s.task.contact_penalty(self.robot.self_contact_force());
+        }
+        if self.s.task.heading_cost > 0.0 {
+            reward -= self.s.task.heading_penalty(self.robot.yaw());
         }
         let fell = self.robot.up_z() < FALL_UP_Z || end[2] < self.s.fall_height;
         if self.s.speed_tau > 0.0 {

@@ -293,6 +293,14 @@ impl MinitaurKind {
                         0.01,
                     )
                     .per_episode(),
+                    K::number(
+                        "heading_cost",
+                        "a training term: the reward minus this many per radian of |yaw| (the chassis' heading about world z after the step, 0 facing +x, the axis the reward's speed is measured along), so a policy is paid to hold its course where the speed loop would hide a turn by walking faster along it (docs/fidelity.md, session 29); pair it with yaw_observation, or the policy cannot see what it pays for; 0: the paper's reward",
+                        0.0,
+                        0.0,
+                        1.0,
+                    )
+                    .per_episode(),
                     K::number("fall_height", "fallen when the chassis is below this height (m)", 0.10, 0.0, 0.3),
                     K::number("residual_limit", "bound of the PMTG residuals (rad)", 0.3, 0.0, 1.5),
                     K::number(

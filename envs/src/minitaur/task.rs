@@ -35,6 +35,9 @@ pub struct Task {
     /// `self_contact_cost`: reward per newton of link-link contact force
     /// taken off each step (0: the paper's reward).
     pub contact_cost: f64,
+    /// `heading_cost`: reward per radian of |yaw| taken off each step (0: the
+    /// paper's reward).
+    pub heading_cost: f64,
 }
 
 /// One push: a constant force on the chassis over `[start, end)`.
@@ -83,6 +86,7 @@ impl Task {
             push_horizontal: c.number("push_horizontal_max"),
             push_duration: (dmin, dmax),
             contact_cost: c.number("self_contact_cost"),
+            heading_cost: c.number("heading_cost"),
         })
     }
 
@@ -111,6 +115,12 @@ impl Task {
     /// link-link contact force of `force` N.
     pub fn contact_penalty(&self, force: f64) -> f64 {
         self.contact_cost * force
+    }
+
+    /// The training term `heading_cost` takes off a step's reward for a
+    /// chassis heading of `yaw` rad (0 facing +x, the way the speed counts).
+    pub fn heading_penalty(&self, yaw: f64) -> f64 {
+        self.heading_cost * yaw.abs()
     }
 
     /// This episode's pushes into `out` (cleared first), sorted by start; five
