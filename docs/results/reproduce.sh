@@ -146,6 +146,15 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # Seeds 1-4, fixed in this file before their results (docs/fidelity.md, session 28).
   R27=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_lead=0:1,friction=0.85:1.15,mass_scale=0.925:1.075,motor_strength=0.9:1.1,ground_contact_frequency=65:95)
   for s in 1 2 3 4; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" --config sigma_ratio=0.25 "${R27[@]}" --out runs/walk-phys-seed$s; done
+  # Session 29: attempt 28, attempt 24 with the heading observed (yaw_observation) and paid for (heading_cost=0.05 per
+  # rad of |yaw| per control step, a training term). Here a turned policy keeps its world-x speed because the PI speed
+  # loop makes it walk faster along its heading (reference/scripts/session29/heading_course.py: walk-brake12-seed1's
+  # best file at -0.8 rad of yaw makes 0.39 of 0.40 m/s along x), so the paper's reward never asks it to hold its
+  # course; the two simulators steer alike under the same open-loop stride asymmetry on the walk TG
+  # (reference/scripts/session29/steer.py: -13.3 and -12.3 rad per unit). Seeds 1-4, fixed in this file before their
+  # results (docs/fidelity.md, session 29).
+  HEAD=(--config yaw_observation=true --config heading_cost=0.05)
+  for s in 1 2 3 4; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
