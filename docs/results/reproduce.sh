@@ -155,6 +155,8 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # results (docs/fidelity.md, session 29).
   HEAD=(--config yaw_observation=true --config heading_cost=0.05)
   for s in 1 2 3 4; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head-seed$s; done
+  # Attempt 28 on seeds 5 and 6 (attempt 24 and attempt 19 each transferred four of six), fixed before their results.
+  for s in 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
