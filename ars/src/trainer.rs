@@ -217,6 +217,28 @@ impl TrainState {
         }
     }
 
+    /// Raises the run's rollout budget to `max_rollouts` (a resumed run that
+    /// trains on). The budget only grows, and not under `average_last`, whose
+    /// tail is counted back from the budget's end. With no averaging the run
+    /// then goes on exactly as one started with the larger budget would.
+    pub fn extend_budget(&mut self, max_rollouts: usize) -> Result<(), String> {
+        let h = &self.hyper;
+        if max_rollouts < h.max_rollouts {
+            return Err(format!(
+                "max_rollouts: {max_rollouts} is below the run's budget of {}; a resumed run's budget can only grow",
+                h.max_rollouts
+            ));
+        }
+        if h.average_last > 0 && max_rollouts != h.max_rollouts {
+            return Err(format!(
+                "max_rollouts: the run averages its last {} iterations (average_last), counted from its budget's end; its budget of {} cannot change",
+                h.average_last, h.max_rollouts
+            ));
+        }
+        self.hyper.max_rollouts = max_rollouts;
+        self.hyper.validate()
+    }
+
     /// Whether the rollout budget is spent.
     pub fn finished(&self) -> bool {
         self.rollouts + 2 * self.hyper.directions > self.hyper.max_rollouts

@@ -116,6 +116,36 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
 }
 
 #[test]
+fn a_finished_run_given_a_larger_budget_goes_on_as_one_started_with_it() {
+    let mut b = InProcess::new("figure-eight", &fe(&[])).unwrap();
+    let big = Hyper { max_rollouts: 16 * 6, seed: 5, ..Hyper::default() };
+    let mut whole = TrainState::new(big.clone(), "figure-eight", &b);
+    while !whole.finished() {
+        whole.iterate(&mut b, 0.0).unwrap();
+    }
+    let mut small = TrainState::new(Hyper { max_rollouts: 16 * 3, ..big }, "figure-eight", &b);
+    while !small.finished() {
+        small.iterate(&mut b, 0.0).unwrap();
+    }
+    assert_eq!(small.rollouts, 16 * 3);
+    let mut resumed: TrainState = serde_json::from_str(&serde_json::to_string(&small).unwrap()).unwrap();
+    let err = resumed.extend_budget(16).unwrap_err();
+    assert!(err.contains("max_rollouts: 16 is below the run's budget of 48"), "{err}");
+    resumed.extend_budget(16 * 6).unwrap();
+    assert!(!resumed.finished());
+    while !resumed.finished() {
+        resumed.iterate(&mut b, 0.0).unwrap();
+    }
+    assert_eq!(resumed, whole);
+    // A run that averages its tail keeps its budget.
+    let mut avg =
+        TrainState::new(Hyper { max_rollouts: 16 * 3, average_last: 2, ..Hyper::default() }, "figure-eight", &b);
+    let err = avg.extend_budget(16 * 6).unwrap_err();
+    assert!(err.contains("average_last"), "{err}");
+    avg.extend_budget(16 * 3).unwrap();
+}
+
+#[test]
 fn the_averaged_policy_is_the_mean_of_the_last_iterates_and_survives_a_resume() {
     let hyper = Hyper { max_rollouts: 16 * 6, seed: 5, average_last: 3, ..Hyper::default() };
     assert!(Hyper { average_last: 7, ..hyper.clone() }.validate().unwrap_err().contains("average_last: 7"));

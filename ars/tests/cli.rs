@@ -92,6 +92,15 @@ fn stop_resume_eval(tag: &str, policy: &[&str]) -> serde_json::Value {
         state["curve"].as_array().unwrap().iter().map(|r| r["eval"]["ret"].as_f64().unwrap()).fold(f64::MIN, f64::max);
     assert_eq!(best["ret"].as_f64().unwrap(), best_ret);
 
+    // --resume with a flag that would change the run is refused by name.
+    let out = ars(&["train", "--out", b.to_str().unwrap(), "--resume", "--seed", "9"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--seed cannot change it"), "{err}");
+    let out = ars(&["train", "--out", b.to_str().unwrap(), "--resume", "--max-rollouts", "1"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("a resumed run's budget can only grow"));
+
     // The same --out without --resume is refused and left alone.
     let out = ars(&[&common[..], &["--out", a.to_str().unwrap()]].concat());
     assert!(!out.status.success());

@@ -43,7 +43,7 @@ pub struct TrainArgs {
     /// Run seed (default 0).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Training rollout budget (default 1000).
+    /// Training rollout budget (default 1000); with --resume, a larger budget to train on to.
     #[arg(long)]
     pub max_rollouts: Option<usize>,
     /// Policy output mapping: clip or tanh (default clip).
@@ -86,6 +86,31 @@ fn randomize_help() -> String {
     )
 }
 
+/// `--resume` continues the run as its state.json fixes it: a flag that would
+/// change the run is refused by name (only `--max-rollouts` may raise the budget).
+fn refuse_run_settings_on_resume(a: &TrainArgs) -> Result<(), String> {
+    let given = [
+        ("--directions", a.directions.is_some()),
+        ("--top", a.top.is_some()),
+        ("--step-size", a.step_size.is_some()),
+        ("--noise", a.noise.is_some()),
+        ("--seed", a.seed.is_some()),
+        ("--output", a.output.is_some()),
+        ("--policy", a.policy.is_some()),
+        ("--average-last", a.average_last.is_some()),
+        ("--config", !a.config.is_empty()),
+        ("--randomize", a.randomize.is_some()),
+        ("--config-file", a.config_file.is_some()),
+    ];
+    match given.iter().find(|(_, set)| *set) {
+        Some((flag, _)) => Err(format!(
+            "--resume continues the run in {} as its state.json fixes it: {flag} cannot change it (only --max-rollouts can, to raise the budget)",
+            a.out.display()
+        )),
+        None => Ok(()),
+    }
+}
+
 /// Trains (or resumes) the run in `a.out`.
 pub fn run(a: TrainArgs) -> Result<(), String> {
     std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
@@ -93,7 +118,12 @@ pub fn run(a: TrainArgs) -> Result<(), String> {
     let (mut state, mut backend) = if a.resume {
         let text =
             std::fs::read_to_string(&state_path).map_err(|e| format!("--resume: {}: {e}", state_path.display()))?;
-        let state: TrainState = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", state_path.display()))?;
+        let mut state: TrainState =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", state_path.display()))?;
+        refuse_run_settings_on_resume(&a)?;
+        if let Some(m) = a.max_rollouts {
+            state.extend_budget(m).map_err(|e| format!("--resume: {e}"))?;
+        }
         let b = backend(&a.target, &a.remote, &state.env, &overrides_of(&state.config))?;
         say(&format!("resuming {} at iteration {} ({} rollouts)", a.out.display(), state.iteration, state.rollouts));
         (state, b)
