@@ -157,6 +157,11 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   for s in 1 2 3 4; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head-seed$s; done
   # Attempt 28 on seeds 5 and 6 (attempt 24 and attempt 19 each transferred four of six), fixed before their results.
   for s in 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head-seed$s; done
+  # Attempt 28 with twice the budget (2,000 rollouts), seeds 1-3: session 28 left a wider budget untried, and attempt
+  # 28's seed 1 learnt slowest here (10 of 62 evaluations met the bar). Session 29 ran it as `train --resume
+  # --max-rollouts 2000` on copies of the 1,000-rollout run folders, which goes on exactly as this line does (tested:
+  # a_finished_run_given_a_larger_budget_goes_on_as_one_started_with_it). Fixed before its results.
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R24[@]}" --max-rollouts 2000 --out runs/walk-head2k-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
