@@ -380,55 +380,45 @@ fn the_speed_error_integral_sums_the_reward_speeds_shortfall_clamped_after_measu
     assert!(clamped > 10 && behind > 10, "the integral never reached its bound ({clamped} steps, {behind} behind)");
 }
 
-#[test]
-fn the_self_contact_cost_takes_the_link_force_off_the_reward_and_leaves_the_physics_alone() {
-    let cost = 0.002;
+/// 300 walking steps of a 3 s episode without and with the training term
+/// `key` = `cost`: the spec, observations and info rows agree, and each step's
+/// reward loses `cost x term(info[column])`. Returns the column's values and
+/// the reward the term took in all.
+fn a_reward_term_on_the_walk(key: &str, cost: f64, column: &str, term: fn(f64) -> f64) -> (Vec<f64>, f64) {
     let base = [no_pushes(), ("episode_seconds", Value::Number(3.0))];
     let mut with = base.to_vec();
-    with.push(("self_contact_cost", Value::Number(cost)));
+    with.push((key, Value::Number(cost)));
     let mut plain = Run::new(&base, 4);
     let mut costed = Run::new(&with, 4);
     assert_eq!(plain.env.spec(), costed.env.spec(), "a reward term: the spec does not change");
-    let (mut touched, mut taken) = (0, 0.0f64);
+    let (mut seen, mut taken) = (Vec::new(), 0.0f64);
     for _ in 0..300 {
         let a = walk_action();
         let rp = plain.env.step(&a, &mut plain.rng, &mut plain.obs, &mut plain.info);
         let rc = costed.env.step(&a, &mut costed.rng, &mut costed.obs, &mut costed.info);
         assert_eq!(plain.obs, costed.obs);
         assert_eq!(plain.info, costed.info);
-        let force = f64::from(costed.get("self_contact_force"));
-        let want = f64::from(rp.reward) - cost * force;
+        let x = f64::from(costed.get(column));
+        let want = f64::from(rp.reward) - cost * term(x);
         assert!((f64::from(rc.reward) - want).abs() < 1e-5, "{} against {want}", rc.reward);
-        touched += usize::from(force > 0.0);
+        seen.push(x);
         taken += f64::from(rp.reward) - f64::from(rc.reward);
         assert!(!rp.terminated);
     }
+    (seen, taken)
+}
+
+#[test]
+fn the_self_contact_cost_takes_the_link_force_off_the_reward_and_leaves_the_physics_alone() {
+    let (forces, taken) = a_reward_term_on_the_walk("self_contact_cost", 0.002, "self_contact_force", |f| f);
+    let touched = forces.iter().filter(|&&f| f > 0.0).count();
     assert!(touched > 100 && taken > 1.0, "the walk hardly touched a rail ({touched} steps, {taken} reward)");
 }
 
 #[test]
 fn the_heading_cost_takes_the_turn_off_the_reward_and_leaves_the_physics_alone() {
-    let cost = 0.05;
-    let base = [no_pushes(), ("episode_seconds", Value::Number(3.0))];
-    let mut with = base.to_vec();
-    with.push(("heading_cost", Value::Number(cost)));
-    let mut plain = Run::new(&base, 4);
-    let mut costed = Run::new(&with, 4);
-    assert_eq!(plain.env.spec(), costed.env.spec(), "a reward term: the spec does not change");
-    let (mut turned, mut taken) = (0.0f64, 0.0f64);
-    for _ in 0..300 {
-        let a = walk_action();
-        let rp = plain.env.step(&a, &mut plain.rng, &mut plain.obs, &mut plain.info);
-        let rc = costed.env.step(&a, &mut costed.rng, &mut costed.obs, &mut costed.info);
-        assert_eq!(plain.obs, costed.obs);
-        assert_eq!(plain.info, costed.info);
-        let yaw = f64::from(costed.get("yaw"));
-        let want = f64::from(rp.reward) - cost * yaw.abs();
-        assert!((f64::from(rc.reward) - want).abs() < 1e-5, "{} against {want}", rc.reward);
-        turned = turned.max(yaw.abs());
-        taken += f64::from(rp.reward) - f64::from(rc.reward);
-        assert!(!rp.terminated);
-    }
+    let (yaws, taken) = a_reward_term_on_the_walk("heading_cost", 0.05, "yaw", f64::abs);
+    let turned = yaws.iter().fold(0.0f64, |m, y| m.max(y.abs()));
     assert!(turned > 0.005 && taken > 0.01, "the walk never turned ({turned} rad at most, {taken} reward taken)");
 }
 

@@ -214,21 +214,28 @@ def test_the_mirror_observes_the_heading_last_as_the_env_does():
     assert turned > 0.01, turned
 
 
+def _reward_term_on_the_walk(key, cost, term):
+    """A 2 s open-loop walk in the mirror with the training term `key` =
+    `cost`: each step's reward is the paper's minus `cost * term(env)`.
+    Returns each step's `term(env)`."""
+    env = mirror.MirrorEnv({"pushes": False, "episode_seconds": 2.0, key: cost})
+    env.reset(0)
+    seen = []
+    while True:
+        _, r, done, trunc, info = env.step(np.zeros(11, dtype=np.float32))
+        x = term(env)
+        assert abs(r - (env.reward(info["forward_speed"], info["target_speed"]) - cost * x)) < 1e-12
+        seen.append(x)
+        if done or trunc:
+            break
+    env.close()
+    return seen
+
+
 def test_the_mirror_takes_the_heading_cost_off_the_reward_as_the_env_does():
     """`heading_cost` > 0 (a training term, env.rs): each step's reward loses
     that much per radian of the chassis' |heading| after the step."""
-    cost = 0.05
-    env = mirror.MirrorEnv({"pushes": False, "episode_seconds": 2.0, "heading_cost": cost})
-    env.reset(0)
-    turned = 0.0
-    while True:
-        _, r, term, trunc, info = env.step(np.zeros(11, dtype=np.float32))
-        yaw = env.heading()
-        assert abs(r - (env.reward(info["forward_speed"], info["target_speed"]) - cost * abs(yaw))) < 1e-12
-        turned = max(turned, abs(yaw))
-        if term or trunc:
-            break
-    env.close()
+    turned = max(_reward_term_on_the_walk("heading_cost", 0.05, lambda env: abs(env.heading())))
     assert turned > 0.001, "the open-loop walk never turned: the test checks nothing"
 
 
@@ -236,16 +243,6 @@ def test_the_mirror_takes_the_self_contact_cost_off_the_reward_as_the_env_does()
     """`self_contact_cost` > 0 (a training term, env.rs): each step's reward
     loses that much per newton of the robot's contacts with itself after the
     step's last physics step; 0 leaves the paper's reward."""
-    cost = 0.002
-    env = mirror.MirrorEnv({"pushes": False, "episode_seconds": 2.0, "self_contact_cost": cost})
-    env.reset(0)
-    touched = 0
-    while True:
-        _, r, term, trunc, info = env.step(np.zeros(11, dtype=np.float32))
-        f = env.self_contact_force()
-        assert abs(r - (env.reward(info["forward_speed"], info["target_speed"]) - cost * f)) < 1e-12
-        touched += f > 0
-        if term or trunc:
-            break
-    env.close()
+    forces = _reward_term_on_the_walk("self_contact_cost", 0.002, lambda env: env.self_contact_force())
+    touched = sum(f > 0 for f in forces)
     assert touched > 0, "the open-loop walk never touched a side rail: the test checks nothing"
