@@ -105,9 +105,10 @@ def test_the_mirror_runs_mlp_policy_files_as_pmtg_ars_does():
 
 
 def test_the_mirror_refuses_the_chassis_shake_and_surge_and_transfer_drops_them(tmp_path):
-    """The shake and the surge are training disturbances the mirror does not
-    apply: asked for, each is refused by name; a policy trained with them
-    randomised runs on the nominal config (both 0) in both simulators."""
+    """The shake, the surge and the yaw torque are training disturbances the
+    mirror does not apply: asked for, each is refused by name; a policy
+    trained with them randomised runs on the nominal config (all 0) in both
+    simulators."""
     import json
 
     from pmtg_reference import transfer
@@ -116,7 +117,9 @@ def test_the_mirror_refuses_the_chassis_shake_and_surge_and_transfer_drops_them(
         mirror.MirrorEnv({"shake_pitch_torque": 2.5})
     with pytest.raises(ValueError, match="surge_force"):
         mirror.MirrorEnv({"surge_force": 6.0})
-    mirror.MirrorEnv({"shake_pitch_torque": 0.0, "surge_force": 0.0})
+    with pytest.raises(ValueError, match="yaw_torque"):
+        mirror.MirrorEnv({"yaw_torque": -0.5})
+    mirror.MirrorEnv({"shake_pitch_torque": 0.0, "surge_force": 0.0, "yaw_torque": 0.0})
     src = suite.REPO / "docs/fidelity/session12/walk-shake-seed1.best-policy.json"
     p = json.loads(src.read_text())
     assert p["config"]["randomize_shake_pitch_torque"] > 0
@@ -128,6 +131,12 @@ def test_the_mirror_refuses_the_chassis_shake_and_surge_and_transfer_drops_them(
     surged.write_text(json.dumps(p))
     out = json.loads(transfer.nominal(surged, tmp_path).read_text())["config"]
     assert not any(k.startswith(("shake_", "randomize_shake_", "surge_", "randomize_surge_")) for k in out)
+    p["config"].update(yaw_torque=0.0, randomize_yaw_torque=1.0)
+    (tmp_path / "turned").mkdir()
+    turned = tmp_path / "turned" / src.name
+    turned.write_text(json.dumps(p))
+    out = json.loads(transfer.nominal(turned, tmp_path).read_text())["config"]
+    assert not any(k.startswith(("yaw_torque", "randomize_yaw_")) for k in out)
 
 
 def test_the_suites_set_changes_this_projects_side_only(monkeypatch):

@@ -92,6 +92,8 @@ struct EpisodeParams {
     imu_noise: f64,
     /// Roll and pitch shake torque RMS (N m), surge force RMS (N).
     shake: [f64; 3],
+    /// Constant yaw torque (N m, chassis z axis).
+    yaw_torque: f64,
 }
 
 /// One Minitaur.
@@ -137,7 +139,7 @@ impl Minitaur {
     pub fn new(c: &Config) -> Result<Self, EnvError> {
         let Plan { s, layer, spec, max_steps } = Self::plan(c)?;
         let obs_dim = spec.observation.dim();
-        let ep = EpisodeParams { latency: s.latency, imu_noise: s.imu_noise, shake: s.shake };
+        let ep = EpisodeParams { latency: s.latency, imu_noise: s.imu_noise, shake: s.shake, yaw_torque: s.yaw_torque };
         let v_max_bound = s.task.v_max;
         Ok(Self {
             spec,
@@ -307,7 +309,12 @@ impl Minitaur {
     /// [`Settings::randomize`] order).
     fn episode_settings(&self, drawn: &[f64]) -> (RobotConfig, EpisodeParams) {
         let mut robot = self.s.robot;
-        let mut ep = EpisodeParams { latency: self.s.latency, imu_noise: self.s.imu_noise, shake: self.s.shake };
+        let mut ep = EpisodeParams {
+            latency: self.s.latency,
+            imu_noise: self.s.imu_noise,
+            shake: self.s.shake,
+            yaw_torque: self.s.yaw_torque,
+        };
         for (r, &v) in self.s.randomize.iter().zip(drawn) {
             match r.key {
                 RandomKey::Friction => robot.friction = v,
@@ -326,6 +333,7 @@ impl Minitaur {
                 RandomKey::RailBrakeTorque => robot.model.rail_brake_torque = v,
                 RandomKey::RailStaleDepth => robot.model.rail_stale_depth = v,
                 RandomKey::RailStaleLead => robot.model.rail_stale_lead = v,
+                RandomKey::YawTorque => ep.yaw_torque = v,
             }
         }
         (robot, ep)
@@ -448,6 +456,10 @@ impl Env for Minitaur {
                     // A training disturbance, not a push: info's push stays the pushes'.
                     force[0] += surge_at(&self.shake, self.ep.shake, t)[0];
                 }
+            }
+            if self.ep.yaw_torque != 0.0 {
+                // Skipped at 0, so an episode without it keeps its bits.
+                self.robot.apply_chassis_torque([0.0, 0.0, self.ep.yaw_torque]);
             }
             self.robot.step(&targets, None, force);
             self.record_imu();
@@ -837,6 +849,59 @@ mod randomization_tests {
         // info's push is the pushes' force only.
         assert!(a.iter().zip(&still).all(|(a, b)| a[1] == b[1]), "the surge is not reported as a push");
         assert!(still.iter().any(|r| r[1] != 0.0), "a push happens in these steps");
+    }
+
+    /// Info's `yaw` and `distance` of `steps` zero-action control steps (no pushes).
+    fn headings(env: &mut Minitaur, seed: u64, steps: usize) -> Vec<[f32; 2]> {
+        let keys = &env.spec().info_keys;
+        let at = |name: &str| keys.iter().position(|k| k == name).unwrap();
+        let (yaw, distance) = (at("yaw"), at("distance"));
+        zero_action_rows(env, seed, steps, |_, info| [info[yaw], info[distance]])
+    }
+
+    /// [`make`] with the pushes off.
+    fn unpushed(pairs: &[(&str, f64)]) -> Minitaur {
+        let mut o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), Value::Number(*v))).collect();
+        o.insert("settle_seconds".into(), Value::Number(0.0));
+        o.insert("pushes".into(), Value::Flag(false));
+        Minitaur::new(&MinitaurKind::new().schema().resolve(&o).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn the_yaw_torque_turns_the_walk_its_way_and_a_range_draws_both_signs() {
+        let walk = |torque: f64| {
+            let mut env = unpushed(&[("yaw_torque", torque)]);
+            headings(&mut env, 3, 1000)
+        };
+        let still = walk(0.0);
+        let absent = headings(&mut unpushed(&[]), 3, 1000);
+        assert_eq!(still, absent, "yaw_torque = 0 is the undisturbed episode bit for bit");
+        let (left, right) = (walk(2.0), walk(-2.0));
+        let last = |rows: &[[f32; 2]]| rows[rows.len() - 1][0];
+        // A torque of 2 N m turns the open-loop walk by more than half a
+        // radian in 10 s beyond its own drift, counter-clockwise when positive.
+        assert!(last(&left) > last(&still) + 0.5, "+2 N m: yaw {} against {}", last(&left), last(&still));
+        assert!(last(&right) < last(&still) - 0.5, "-2 N m: yaw {} against {}", last(&right), last(&still));
+        // Randomised over both signs: each episode's torque is its seed's,
+        // reported in info, and the heading follows it.
+        let mut env = unpushed(&[("randomize_yaw_torque", 2.0)]);
+        let torques: Vec<f32> = (0..12).map(|seed| drawn(&mut env, seed)[0]).collect();
+        assert!(torques.iter().all(|t| (-2.0..=2.0).contains(t)), "{torques:?}");
+        assert!(torques.iter().any(|&t| t < -1.5) && torques.iter().any(|&t| t > 1.5), "{torques:?}");
+        assert_eq!(drawn(&mut env, 5), drawn(&mut env, 5), "a seed fixes the torque");
+        // Without pushes the seed draws nothing else: the two strongest
+        // torques of either sign turn the walk their way from the still one.
+        for sign in [1.0f32, -1.0] {
+            let seed =
+                (0..12u64).max_by(|&a, &b| (sign * torques[a as usize]).total_cmp(&(sign * torques[b as usize])));
+            let seed = seed.unwrap();
+            let turned = last(&headings(&mut env, seed, 1000)) - last(&still);
+            assert!(
+                sign * turned > 0.3,
+                "seed {seed}, {} N m: yaw {turned} from the still walk's",
+                torques[seed as usize]
+            );
+        }
     }
 
     #[test]

@@ -13,7 +13,7 @@ pub(crate) const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisat
 
 /// The keys that may be randomised per episode, in the order their values
 /// are drawn from the episode's random stream.
-pub const RANDOMIZABLE: [&str; 16] = [
+pub const RANDOMIZABLE: [&str; 17] = [
     "friction",
     "mass_scale",
     "motor_strength",
@@ -30,6 +30,7 @@ pub const RANDOMIZABLE: [&str; 16] = [
     "rail_brake_torque",
     "rail_stale_depth",
     "rail_stale_lead",
+    "yaw_torque",
 ];
 
 /// A key that may be randomised per episode, in [`RANDOMIZABLE`] order.
@@ -67,11 +68,13 @@ pub enum RandomKey {
     RailStaleDepth,
     /// `rail_stale_lead`.
     RailStaleLead,
+    /// `yaw_torque`.
+    YawTorque,
 }
 
 impl RandomKey {
     /// Every randomizable key, in draw order.
-    pub const ALL: [RandomKey; 16] = [
+    pub const ALL: [RandomKey; 17] = [
         RandomKey::Friction,
         RandomKey::MassScale,
         RandomKey::MotorStrength,
@@ -88,6 +91,7 @@ impl RandomKey {
         RandomKey::RailBrakeTorque,
         RandomKey::RailStaleDepth,
         RandomKey::RailStaleLead,
+        RandomKey::YawTorque,
     ];
 
     /// The config key's name.

@@ -267,6 +267,14 @@ impl MinitaurKind {
                     )
                     .per_episode(),
                     K::number(
+                        "yaw_torque",
+                        "a constant torque (N m) on the chassis about its own z (yaw) axis for the whole episode, > 0 turning it left (counter-clockwise seen from above): a training disturbance for the heading drift each simulator has of its own sign (docs/fidelity.md, session 30), meant to be randomised over both signs; 0: none",
+                        0.0,
+                        -5.0,
+                        5.0,
+                    )
+                    .per_episode(),
+                    K::number(
                         "speed_observation_tau",
                         "observe the forward speed: > 0 appends measured_speed, the control step's world-x speed (the reward's v) through a first-order low-pass of this time constant (s), as a motion-capture or odometry estimate would give it; 0: not observed (the paper's 4-D IMU observation)",
                         0.0,
@@ -371,6 +379,7 @@ impl MinitaurKind {
                     K::number("randomize_rail_brake_torque", RANDOMIZE_DOC, 0.0, 0.0, 20.0),
                     K::number("randomize_rail_stale_depth", RANDOMIZE_DOC, 0.0, 0.0, 1e-4),
                     K::number("randomize_rail_stale_lead", RANDOMIZE_DOC, 0.0, 0.0, 1.0),
+                    K::number("randomize_yaw_torque", RANDOMIZE_DOC, 0.0, 0.0, 5.0),
                     K::integer(
                         "debug_blowup_at_step",
                         "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",

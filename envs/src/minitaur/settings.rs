@@ -35,6 +35,8 @@ pub(crate) struct Settings {
     /// Chassis disturbance RMS unless randomised: the shake torque (N m)
     /// about roll and pitch, and the surge force (N) along world x.
     pub shake: [f64; 3],
+    /// Constant yaw torque (N m, chassis z) unless randomised.
+    pub yaw_torque: f64,
     /// Time constant (s) of the observed forward speed's low-pass; 0: the
     /// speed is not observed.
     pub speed_tau: f64,
@@ -79,6 +81,7 @@ impl Settings {
             imu_noise: c.number("imu_noise"),
             latency: c.number("latency"),
             shake: [c.number("shake_roll_torque"), c.number("shake_pitch_torque"), c.number("surge_force")],
+            yaw_torque: c.number("yaw_torque"),
             speed_tau: c.number("speed_observation_tau"),
             speed_integral_limit: c.number("speed_integral_limit"),
             yaw_observation: c.flag("yaw_observation"),
