@@ -162,6 +162,16 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # --max-rollouts 2000` on copies of the 1,000-rollout run folders, which goes on exactly as this line does (tested:
   # a_finished_run_given_a_larger_budget_goes_on_as_one_started_with_it). Fixed before its results.
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R24[@]}" --max-rollouts 2000 --out runs/walk-head2k-seed$s; done
+  # Session 30: attempt 29, attempt 28 with a constant yaw torque on the chassis drawn per episode from -1 to 1 N m
+  # (yaw_torque, a training disturbance). Attempt 28's policies hold their heading here and not there, and here they
+  # hold it against this model's own drift only: run with yaw_torque = +-0.75 N m, seed 2's best file (which transfers)
+  # ends at +2.52 / -1.69 rad and misses the bar (0.204 / 0.149 m/s), seed 1's best at -1.35 rad (0.136). Each
+  # simulator drifts its own way (here -1.7 rad in 25 s, there +0.6); a torque of either sign asks for a course held
+  # against a drift of either sign, which the two simulators answer alike (steer.py). On this model, open loop, 1 N m
+  # turns the walk TG by 1.4 rad in 25 s. Seeds 1-4, fixed in this file before their results (docs/fidelity.md,
+  # session 30).
+  R29=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_lead=0:1,yaw_torque=-1:1)
+  for s in 1 2 3 4; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R29[@]}" --out runs/walk-yawtq-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
