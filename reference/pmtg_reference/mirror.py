@@ -444,9 +444,11 @@ def action_bounds(c: dict):
     return np.array(low, dtype=np.float32), np.array(high, dtype=np.float32)
 
 
-def run_policy(path: str, seed: int, pushes: bool = True, **reference_overrides) -> dict:
+def run_policy(path: str, seed: int, pushes: bool = True, on_step=None, **reference_overrides) -> dict:
     """One episode of a `pmtg-ars` policy file in the mirror: return, steps,
-    fell, mean |v - v_T| (the success bar's metric), distance, final yaw."""
+    fell, mean |v - v_T| (the success bar's metric), distance, final yaw.
+    `on_step(env, info)`, if given, is called after the reset (`info` None)
+    and after every step, for diagnostics that record more of the episode."""
     with open(path) as f:
         policy = json.load(f)
     config = dict(policy["config"])
@@ -455,10 +457,14 @@ def run_policy(path: str, seed: int, pushes: bool = True, **reference_overrides)
     act = make_policy(policy)
     low, high = action_bounds(env.c)
     obs = env.reset(seed)
+    if on_step:
+        on_step(env, None)
     x0 = env.env.minitaur.GetBasePosition()[0]
     ret, errs, info = 0.0, [], {}
     while True:
         obs, r, term, trunc, info = env.step(act(obs, low, high))
+        if on_step:
+            on_step(env, info)
         ret += r
         errs.append(abs(info["forward_speed"] - info["target_speed"]))
         if term or trunc:

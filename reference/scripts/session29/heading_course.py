@@ -5,7 +5,6 @@
 #   cd reference && PMTG_ARS_BIN=../target/release/pmtg-ars PYTHONPATH=. ../.venv-ref/bin/python \
 #       scripts/session29/heading_course.py POLICY.json [SEED ...]
 import csv
-import json
 import math
 import subprocess
 import sys
@@ -29,24 +28,19 @@ def here_trace(policy: Path, seed: int, tmp: Path):
 
 
 def there_trace(policy: Path, seed: int):
-    p = json.loads(policy.read_text())
-    config = dict(p["config"])
-    config["pushes"] = True
-    env = M.MirrorEnv(config)
-    act = M.make_policy(p)
-    low, high = M.action_bounds(env.c)
-    obs = env.reset(seed)
-    x0, y0, _ = env.env.minitaur.GetBasePosition()
     tr = {k: [] for k in ("forward_speed", "target_speed", "yaw", "x", "y")}
-    while True:
-        obs, r, term, trunc, info = env.step(act(obs, low, high))
+    start = []
+
+    def record(env, info):
         x, y, _ = env.env.minitaur.GetBasePosition()
+        if info is None:
+            start[:] = [x, y]
+            return
         for k, v in (("forward_speed", info["forward_speed"]), ("target_speed", info["target_speed"]),
-                     ("yaw", env.heading()), ("x", x - x0), ("y", y - y0)):
+                     ("yaw", env.heading()), ("x", x - start[0]), ("y", y - start[1])):
             tr[k].append(v)
-        if term or trunc:
-            break
-    env.close()
+
+    M.run_policy(str(policy), seed, pushes=True, on_step=record)
     return {k: np.array(v) for k, v in tr.items()}
 
 
