@@ -73,7 +73,8 @@ def test_mirror_matches_this_projects_env(check):
 
 def test_a_policy_file_runs_in_the_mirror():
     """The committed slow-walk policy runs closed loop in the reference for a
-    short pushed episode, and the mirror reports the success bar's metric."""
+    short pushed episode, and the mirror reports the success bar's metric (and
+    calls an `on_step` hook after the reset and each step)."""
     import json
     import tempfile
 
@@ -82,9 +83,12 @@ def test_a_policy_file_runs_in_the_mirror():
     policy["config"]["episode_seconds"] = 3.0
     with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
         json.dump(policy, f)
-    r = mirror.run_policy(f.name, seed=1000003)
+    seen = []
+    r = mirror.run_policy(f.name, seed=1000003, on_step=lambda env, info: seen.append(info))
     assert r["steps"] == 300 and not r["fell"]
     assert 0.0 <= r["speed_error"] < 0.4
+    # The hook sees the reset (no info) and then every step's info.
+    assert len(seen) == 301 and seen[0] is None and seen[-1]["yaw"] == r["yaw"]
 
 
 def test_the_mirror_runs_mlp_policy_files_as_pmtg_ars_does():
