@@ -172,6 +172,12 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # session 30).
   R29=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_lead=0:1,yaw_torque=-1:1)
   for s in 1 2 3 4; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R29[@]}" --out runs/walk-yawtq-seed$s; done
+  # Attempt 29 on seeds 5 and 6 (as attempt 28 was), and attempt 29 with 2,000 rollouts on seeds 1-3 (as attempt 28
+  # was; attempt 29's seed 3 did not meet the bar here within 1,000). Both fixed in this file before their results;
+  # the 2,000-rollout runs are run as `train --resume --max-rollouts 2000` on copies of the 1,000-rollout run folders,
+  # which goes on exactly as this line does.
+  for s in 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R29[@]}" --out runs/walk-yawtq-seed$s; done
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R29[@]}" --max-rollouts 2000 --out runs/walk-yawtq2k-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
