@@ -1,0 +1,77 @@
+# Session 30 diagnostic (docs/fidelity.md): do the slow walks hold their course here against a yaw torque of either sign,
+# and does that predict which files transfer? Every slow-walk file of the given transfer JSON files is run here (its
+# randomisation dropped, as the transfer does) on the transfer's episode seeds with a constant chassis yaw torque
+# (`yaw_torque`, N m) of each given value, and set beside its committed reference result (3 of 3 episodes meeting the
+# bar there, or not).
+#   cd reference && PYTHONPATH=. ../.venv-ref/bin/python scripts/session30/yaw_robust.py [--jobs 2] [--torques -0.75,0.75] \
+#       docs/fidelity/session29/transfer-attempt28.json ...
+import argparse
+import concurrent.futures as cf
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from pmtg_reference import transfer as T
+
+SEEDS = [1000003, 1, 2]
+
+
+def met(e):
+    return (not e["fell"]) and e["speed_error"] <= 0.08
+
+
+def rank(x):
+    order = np.argsort(x, kind="stable")
+    r = np.empty(len(x))
+    r[order] = np.arange(len(x))
+    return r
+
+
+def summary(job):
+    path, seed, torque = job
+    s = T.eval_summary(Path(path), seed, (f"yaw_torque={torque}",))
+    return {"fell": s["fell"], "speed_error": s["mean_abs_speed_error"], "yaw": s["final_yaw"]}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("files", nargs="+", help="transfer JSON files (repo-relative)")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--torques", default="-0.75,0.75")
+    a = ap.parse_args()
+    torques = [float(t) for t in a.torques.split(",")]
+    tmp = tempfile.TemporaryDirectory()
+    rows, nominal = T.slow_walk_rows(a.files, Path(tmp.name))
+    todo = [(str(nominal[r["path"]]), s, t) for r in rows for t in torques for s in SEEDS]
+    with cf.ProcessPoolExecutor(a.jobs) as ex:
+        flat = list(ex.map(summary, todo))
+    k = len(torques) * len(SEEDS)
+    print(f"{len(rows)} slow-walk files; here with yaw_torque in {torques} N m on episode seeds {SEEDS} (randomisation dropped)")
+    print("file | here, no torque | here, under the torques: error range, episodes meeting the bar, final yaw range | there")
+    robust, transfers, worst, there_err = [], [], [], []
+    for i, r in enumerate(rows):
+        eps = flat[k * i:k * i + k]
+        errs = [e["speed_error"] for e in eps]
+        n_met = sum(met(e) for e in eps)
+        falls = sum(e["fell"] for e in eps)
+        yaws = [e["yaw"] for e in eps]
+        ok_there = all(met(e) for e in r["there"])
+        robust.append(n_met == len(eps))
+        transfers.append(ok_there)
+        worst.append(max(errs))
+        there_err.append(float(np.mean([e["speed_error"] for e in r["there"]])))
+        h0 = [e["speed_error"] for e in r["here"]]
+        print(f"{r['path']} | {min(h0):.3f}-{max(h0):.3f} | {min(errs):.3f}-{max(errs):.3f}, {n_met}/{len(eps)}"
+              f"{f', {falls} falls' if falls else ''}, yaw {min(yaws):+.2f} to {max(yaws):+.2f} | "
+              f"{min(e['speed_error'] for e in r['there']):.3f}-{max(e['speed_error'] for e in r['there']):.3f}"
+              f" ({'3/3' if ok_there else 'misses'})")
+    robust, transfers = np.array(robust), np.array(transfers)
+    print(f"robust here (every torque episode meets the bar): {robust.sum()} of {len(rows)}; of those, {int((robust & transfers).sum())} transfer;"
+          f" of the {int((~robust).sum())} others, {int((~robust & transfers).sum())} transfer")
+    rho = np.corrcoef(rank(np.array(worst)), rank(np.array(there_err)))[0, 1]
+    print(f"Spearman(worst error here under the torques, mean error there): {rho:+.2f}")
+
+
+if __name__ == "__main__":
+    main()
