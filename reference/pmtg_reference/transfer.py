@@ -156,6 +156,20 @@ def slow_walk_rows(files, out_dir: Path):
     return rows, {r["path"]: nominal(REPO / r["path"], out_dir) for r in rows}
 
 
+def spearman(a, b) -> float:
+    """Spearman's rank correlation of two sequences (ties ranked in order of
+    appearance), what the session diagnostics compare here and there with."""
+    import numpy as np
+
+    def rank(x):
+        order = np.argsort(np.asarray(x, dtype=float), kind="stable")
+        r = np.empty(len(order))
+        r[order] = np.arange(len(order))
+        return r
+
+    return float(np.corrcoef(rank(a), rank(b))[0, 1])
+
+
 def cell(rs, bar) -> str:
     errs = [r["speed_error"] for r in rs]
     falls = sum(r["fell"] for r in rs)

@@ -30,13 +30,6 @@ MODELS = {
 SEEDS = [1000003, 1, 2]
 
 
-def rank(x):
-    order = np.argsort(x, kind="stable")
-    r = np.empty(len(x))
-    r[order] = np.arange(len(x))
-    return r
-
-
 def main():
     jobs = int(sys.argv[sys.argv.index("--jobs") + 1]) if "--jobs" in sys.argv else 1
     tmp = tempfile.TemporaryDirectory()
@@ -56,7 +49,7 @@ def main():
         err = np.array([np.mean([e["speed_error"] for e in h]) for h in here])
         met = np.array([sum((not e["fell"]) and e["speed_error"] <= 0.08 for e in h) == 3 for h in here])
         falls = np.array([sum(e["fell"] for e in h) for h in here])
-        rho = np.corrcoef(rank(err), rank(there_err))[0, 1]
+        rho = T.spearman(err, there_err)
         agree = (met == there_met).mean()
         print(f"{name}: Spearman(mean error here, there) {rho:+.2f}; files meeting the bar 3/3 here {met.sum()} (of them also there {(met & there_met).sum()});"
               f" met/missed agreement {agree:.2f}; falls here {falls.sum()} (episodes), files falling in both {((falls > 0) & (there_falls > 0)).sum()} of {(there_falls > 0).sum()} falling there;"

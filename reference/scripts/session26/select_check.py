@@ -21,13 +21,6 @@ TRANSFER_SEEDS = [1000003, 1, 2]
 HELD_OUT = [11, 12, 13, 14, 15]
 
 
-def rank(x):
-    order = np.argsort(x, kind="stable")
-    r = np.empty(len(x))
-    r[order] = np.arange(len(x))
-    return r
-
-
 def met3(eps):
     return sum((not e["fell"]) and e["speed_error"] <= 0.08 for e in eps) == len(eps)
 
@@ -48,7 +41,7 @@ def main():
     print(f"{len(rows)} slow-walk files, model: Bullet's points, stale brake {brake} N m, randomisation dropped")
     for name, sl in (("transfer seeds", slice(0, 3)), ("held-out seeds 11-15", slice(3, k))):
         err = np.array([np.mean([e["speed_error"] for e in here[r["path"]][sl]]) for r in rows])
-        rho = np.corrcoef(rank(err), rank(there_err))[0, 1]
+        rho = T.spearman(err, there_err)
         print(f"  {name}: Spearman(mean error here, there) {rho:+.2f}")
     # One training run = the best and the final file of one out directory.
     runs = {}

@@ -21,13 +21,6 @@ def met(e):
     return (not e["fell"]) and e["speed_error"] <= 0.08
 
 
-def rank(x):
-    order = np.argsort(x, kind="stable")
-    r = np.empty(len(x))
-    r[order] = np.arange(len(x))
-    return r
-
-
 def summary(job):
     path, seed, torque = job
     s = T.eval_summary(Path(path), seed, (f"yaw_torque={torque}",))
@@ -69,7 +62,7 @@ def main():
     robust, transfers = np.array(robust), np.array(transfers)
     print(f"robust here (every torque episode meets the bar): {robust.sum()} of {len(rows)}; of those, {int((robust & transfers).sum())} transfer;"
           f" of the {int((~robust).sum())} others, {int((~robust & transfers).sum())} transfer")
-    rho = np.corrcoef(rank(np.array(worst)), rank(np.array(there_err)))[0, 1]
+    rho = T.spearman(worst, there_err)
     print(f"Spearman(worst error here under the torques, mean error there): {rho:+.2f}")
 
 
