@@ -178,6 +178,12 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # which goes on exactly as this line does.
   for s in 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R29[@]}" --out runs/walk-yawtq-seed$s; done
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R29[@]}" --max-rollouts 2000 --out runs/walk-yawtq2k-seed$s; done
+  # A chooser tested on fresh seeds: attempt 28 (the best recipe) on seeds 7 and 8; of each run's best and final file
+  # take the one that meets the bar here in more of the six episodes of reference/scripts/session30/yaw_robust.py
+  # (yaw_torque -0.75 and +0.75 N m on episode seeds 1000003, 1, 2, randomisation dropped), ties to the lower worst
+  # error there; the prediction is that the chosen file transfers (3 of 3 episodes there). Sessions 24-30's files: 8 of
+  # 11 that meet the bar in all six torque episodes transfer, 8 of 27 others. Fixed before the runs (session 30).
+  for s in 7 8; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
