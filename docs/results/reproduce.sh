@@ -181,7 +181,7 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # A chooser tested on fresh seeds: attempt 28 (the best recipe) on seeds 7 and 8; of each run's best and final file
   # take the one that meets the bar here in more of the six episodes of reference/scripts/session30/yaw_robust.py
   # (yaw_torque -0.75 and +0.75 N m on episode seeds 1000003, 1, 2, randomisation dropped), ties to the lower worst
-  # error there; the prediction is that the chosen file transfers (3 of 3 episodes there). Sessions 24-30's files: 8 of
+  # error here under the torques; the prediction is that the chosen file transfers (3 of 3 episodes there). Sessions 24-30's files: 8 of
   # 11 that meet the bar in all six torque episodes transfer, 8 of 27 others. Fixed before the runs (session 30).
   for s in 7 8; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head-seed$s; done
 fi
