@@ -5,6 +5,9 @@
 # bar there, or not).
 #   cd reference && PYTHONPATH=. ../.venv-ref/bin/python scripts/session30/yaw_robust.py [--jobs 2] [--torques -0.75,0.75] \
 #       docs/fidelity/session29/transfer-attempt28.json ...
+# With --choose BEST,FINAL [BEST,FINAL ...] (policy files, repo-relative) it runs nothing in the reference: per pair it
+# prints each file's torque episodes here and chooses the one meeting the bar in more of them, ties to the lower worst
+# error here (the chooser fixed in docs/results/reproduce.sh before session 30's seeds 7 and 8).
 import argparse
 import concurrent.futures as cf
 import tempfile
@@ -27,13 +30,40 @@ def summary(job):
     return {"fell": s["fell"], "speed_error": s["mean_abs_speed_error"], "yaw": s["final_yaw"]}
 
 
+def choose(pairs, torques, jobs):
+    tmp = tempfile.TemporaryDirectory()
+    files = [f for pair in pairs for f in pair.split(",")]
+    nominal = {f: T.nominal(T.REPO / f, Path(tmp.name)) for f in files}
+    todo = [(str(nominal[f]), s, t) for f in files for t in torques for s in SEEDS]
+    with cf.ProcessPoolExecutor(jobs) as ex:
+        flat = list(ex.map(summary, todo))
+    k = len(torques) * len(SEEDS)
+    eps = {f: flat[k * i:k * i + k] for i, f in enumerate(files)}
+    print(f"here with yaw_torque in {torques} N m on episode seeds {SEEDS} (randomisation dropped); nothing run there")
+    for pair in pairs:
+        scored = []
+        for f in pair.split(","):
+            e = eps[f]
+            n_met, worst = sum(met(x) for x in e), max(x["speed_error"] for x in e)
+            falls = sum(x["fell"] for x in e)
+            print(f"{f}: {n_met}/{len(e)} meet the bar{f', {falls} falls' if falls else ''}, errors"
+                  f" {min(x['speed_error'] for x in e):.3f}-{worst:.3f}, yaw"
+                  f" {min(x['yaw'] for x in e):+.2f} to {max(x['yaw'] for x in e):+.2f}")
+            scored.append((-n_met, worst, f))
+        print(f"  chosen: {min(scored)[2]}")
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("files", nargs="+", help="transfer JSON files (repo-relative)")
+    ap.add_argument("files", nargs="*", help="transfer JSON files (repo-relative)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--torques", default="-0.75,0.75")
+    ap.add_argument("--choose", nargs="+", metavar="BEST,FINAL", help="choose between each pair of policy files")
     a = ap.parse_args()
     torques = [float(t) for t in a.torques.split(",")]
+    if a.choose:
+        choose(a.choose, torques, a.jobs)
+        return
     tmp = tempfile.TemporaryDirectory()
     rows, nominal = T.slow_walk_rows(a.files, Path(tmp.name))
     todo = [(str(nominal[r["path"]]), s, t) for r in rows for t in torques for s in SEEDS]
