@@ -704,10 +704,15 @@ mod randomization_tests {
     use pmtg_core::config::{Overrides, Value};
     use pmtg_core::env::EnvKind;
 
-    fn make(pairs: &[(&str, f64)]) -> Result<Minitaur, EnvError> {
+    /// Number overrides `pairs`, without the settling time.
+    fn overrides(pairs: &[(&str, f64)]) -> Overrides {
         let mut o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), Value::Number(*v))).collect();
         o.insert("settle_seconds".into(), Value::Number(0.0));
-        Minitaur::new(&MinitaurKind::new().schema().resolve(&o).unwrap())
+        o
+    }
+
+    fn make(pairs: &[(&str, f64)]) -> Result<Minitaur, EnvError> {
+        Minitaur::new(&MinitaurKind::new().schema().resolve(&overrides(pairs)).unwrap())
     }
 
     fn drawn(env: &mut Minitaur, seed: u64) -> Vec<f32> {
@@ -861,8 +866,7 @@ mod randomization_tests {
 
     /// [`make`] with the pushes off.
     fn unpushed(pairs: &[(&str, f64)]) -> Minitaur {
-        let mut o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), Value::Number(*v))).collect();
-        o.insert("settle_seconds".into(), Value::Number(0.0));
+        let mut o = overrides(pairs);
         o.insert("pushes".into(), Value::Flag(false));
         Minitaur::new(&MinitaurKind::new().schema().resolve(&o).unwrap()).unwrap()
     }

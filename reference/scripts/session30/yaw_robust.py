@@ -30,15 +30,20 @@ def summary(job):
     return {"fell": s["fell"], "speed_error": s["mean_abs_speed_error"], "yaw": s["final_yaw"]}
 
 
-def choose(pairs, torques, jobs):
-    tmp = tempfile.TemporaryDirectory()
-    files = [f for pair in pairs for f in pair.split(",")]
-    nominal = {f: T.nominal(T.REPO / f, Path(tmp.name)) for f in files}
-    todo = [(str(nominal[f]), s, t) for f in files for t in torques for s in SEEDS]
+def torque_episodes(policies, torques, jobs):
+    """Each policy file's episodes here, one per torque and episode seed."""
+    todo = [(str(p), s, t) for p in policies for t in torques for s in SEEDS]
     with cf.ProcessPoolExecutor(jobs) as ex:
         flat = list(ex.map(summary, todo))
     k = len(torques) * len(SEEDS)
-    eps = {f: flat[k * i:k * i + k] for i, f in enumerate(files)}
+    return [flat[k * i:k * i + k] for i in range(len(policies))]
+
+
+def choose(pairs, torques, jobs):
+    tmp = tempfile.TemporaryDirectory()
+    files = [f for pair in pairs for f in pair.split(",")]
+    runs = torque_episodes([T.nominal(T.REPO / f, Path(tmp.name)) for f in files], torques, jobs)
+    eps = dict(zip(files, runs))
     print(f"here with yaw_torque in {torques} N m on episode seeds {SEEDS} (randomisation dropped); nothing run there")
     for pair in pairs:
         scored = []
@@ -66,15 +71,11 @@ def main():
         return
     tmp = tempfile.TemporaryDirectory()
     rows, nominal = T.slow_walk_rows(a.files, Path(tmp.name))
-    todo = [(str(nominal[r["path"]]), s, t) for r in rows for t in torques for s in SEEDS]
-    with cf.ProcessPoolExecutor(a.jobs) as ex:
-        flat = list(ex.map(summary, todo))
-    k = len(torques) * len(SEEDS)
+    runs = torque_episodes([nominal[r["path"]] for r in rows], torques, a.jobs)
     print(f"{len(rows)} slow-walk files; here with yaw_torque in {torques} N m on episode seeds {SEEDS} (randomisation dropped)")
     print("file | here, no torque | here, under the torques: error range, episodes meeting the bar, final yaw range | there")
     robust, transfers, worst, there_err = [], [], [], []
-    for i, r in enumerate(rows):
-        eps = flat[k * i:k * i + k]
+    for r, eps in zip(rows, runs):
         errs = [e["speed_error"] for e in eps]
         n_met = sum(met(e) for e in eps)
         falls = sum(e["fell"] for e in eps)
