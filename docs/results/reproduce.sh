@@ -184,6 +184,13 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # error here under the torques; the prediction is that the chosen file transfers (3 of 3 episodes there). Sessions 24-30's files: 8 of
   # 11 that meet the bar in all six torque episodes transfer, 8 of 27 others. Fixed before the runs (session 30).
   for s in 7 8; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head-seed$s; done
+  # Session 31: attempt 30, attempt 29 with half its torque range (yaw_torque drawn from -0.5 to 0.5 N m). Attempt 29
+  # (-1 to 1) made seed 1 transfer for the first time in the heading attempts but cost learning speed here (seed 3 did
+  # not learn in 1,000 rollouts) and falls there (10 of 36 episodes); open loop, 0.5 N m turns the walk TG by under 0.3
+  # rad in 25 s, 1 N m by 1.4 rad. The question: does a torque the walk can hold with little effort keep attempt 29's
+  # seed-1 gain without its cost? Seeds 1-4, fixed in this file before their results (docs/fidelity.md, session 31).
+  R30=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_lead=0:1,yaw_torque=-0.5:0.5)
+  for s in 1 2 3 4; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R30[@]}" --out runs/walk-yawtq05-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
