@@ -191,6 +191,9 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # seed-1 gain without its cost? Seeds 1-4, fixed in this file before their results (docs/fidelity.md, session 31).
   R30=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_lead=0:1,yaw_torque=-0.5:0.5)
   for s in 1 2 3 4; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R30[@]}" --out runs/walk-yawtq05-seed$s; done
+  # Attempt 30 on seeds 5 and 6 as well (attempts 28 and 29 were run on six seeds), started before any result of
+  # seeds 1-4 was read.
+  for s in 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R30[@]}" --out runs/walk-yawtq05-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
