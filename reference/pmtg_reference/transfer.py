@@ -152,7 +152,7 @@ def slow_walk_rows(files, out_dir: Path):
     (repo-relative paths), and each row's policy with its randomisation
     dropped (`nominal`, written to `out_dir`), by path: what the session
     diagnostics that re-evaluate committed files start from."""
-    rows = [r for f in files for r in json.loads((REPO / f).read_text()) if r["bar"] <= 0.08]
+    rows = [r for f in files for r in json.loads((REPO / f).read_text()) if r["bar"] <= SLOW_BAR]
     return rows, {r["path"]: nominal(REPO / r["path"], out_dir) for r in rows}
 
 
@@ -170,10 +170,26 @@ def spearman(a, b) -> float:
     return float(np.corrcoef(rank(a), rank(b))[0, 1])
 
 
+SLOW_BAR = 0.08
+"""The paper's success bar on the mean speed error (m/s) of the slow walk."""
+
+
+def meets(episode, bar: float = SLOW_BAR) -> bool:
+    """The paper's success bar on one episode's summary (a dict with `fell`
+    and `speed_error`, as `here`/`there` and the transfer JSON give it): no
+    fall and a mean speed error at most `bar`."""
+    return (not episode["fell"]) and episode["speed_error"] <= bar
+
+
+def all_meet(episodes, bar: float = SLOW_BAR) -> bool:
+    """Every episode meets the bar (what "transfers" means: 3 of 3 there)."""
+    return all(meets(e, bar) for e in episodes)
+
+
 def cell(rs, bar) -> str:
     errs = [r["speed_error"] for r in rs]
     falls = sum(r["fell"] for r in rs)
-    met = sum((not r["fell"]) and r["speed_error"] <= bar for r in rs)
+    met = sum(meets(r, bar) for r in rs)
     return f"{min(errs):.3f}-{max(errs):.3f} m/s, {falls} falls, {met}/{len(rs)} meet the bar"
 
 

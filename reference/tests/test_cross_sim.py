@@ -143,6 +143,21 @@ def test_the_mirror_refuses_the_chassis_shake_and_surge_and_transfer_drops_them(
     assert not any(k.startswith(("yaw_torque", "randomize_yaw_")) for k in out)
 
 
+def test_the_bar_is_no_fall_and_a_speed_error_at_most_its_bound():
+    """`transfer.meets` is the one rule the transfer tables and the session
+    scripts count with: the bound itself meets it, a fall never does, the fast
+    walk's bound is passed in; `all_meet` is every episode (3 of 3 there)."""
+    from pmtg_reference import transfer
+
+    assert transfer.meets({"fell": False, "speed_error": 0.08})
+    assert not transfer.meets({"fell": False, "speed_error": 0.0801})
+    assert not transfer.meets({"fell": True, "speed_error": 0.01})
+    assert transfer.meets({"fell": False, "speed_error": 0.15}, bar=0.16)
+    eps = [{"fell": False, "speed_error": e} for e in (0.05, 0.07, 0.081)]
+    assert not transfer.all_meet(eps) and transfer.all_meet(eps[:2])
+    assert transfer.cell(eps, 0.08) == "0.050-0.081 m/s, 0 falls, 2/3 meet the bar"
+
+
 def test_the_suites_set_changes_this_projects_side_only(monkeypatch):
     """`suite --set KEY=VALUE` runs this project's side with a model key
     changed (here the pre-suite capsule feet, which stand 4.5 mm higher) and

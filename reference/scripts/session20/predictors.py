@@ -65,7 +65,7 @@ def main():
         falls[i, c] += int(res["fell"])
     here = [float(np.mean([x["speed_error"] for x in r["here"]])) for r in rows]
     there = [float(np.mean([x["speed_error"] for x in r["there"]])) for r in rows]
-    passes = [i for i, r in enumerate(rows) if all((not x["fell"]) and x["speed_error"] <= 0.08 for x in r["there"])]
+    passes = [i for i, r in enumerate(rows) if transfer.all_meet(r["there"])]
     head = " | ".join(a.condition)
     print(f"Mean speed error over the episode seeds (falls in brackets).\n\n| policy | there | here | {head} |\n|---|---|---|" + "---|" * len(conds))
     for i, r in enumerate(rows):

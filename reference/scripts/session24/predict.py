@@ -35,7 +35,7 @@ def main():
     tmp = tempfile.TemporaryDirectory()
     rows, nominal = T.slow_walk_rows(FILES, Path(tmp.name))
     there_err = np.array([np.mean([e["speed_error"] for e in r["there"]]) for r in rows])
-    there_met = np.array([sum((not e["fell"]) and e["speed_error"] <= 0.08 for e in r["there"]) == 3 for r in rows])
+    there_met = np.array([T.all_meet(r["there"]) for r in rows])
     there_falls = np.array([sum(e["fell"] for e in r["there"]) for r in rows])
     print(f"{len(rows)} slow-walk files; in the reference {there_met.sum()} meet the bar in 3 of 3 episodes, {there_falls.sum()} of {3 * len(rows)} episodes fall")
     for name, config in MODELS.items():
@@ -47,7 +47,7 @@ def main():
                 flat = list(ex.map(T._run, todo))
             here = [flat[3 * i:3 * i + 3] for i in range(len(rows))]
         err = np.array([np.mean([e["speed_error"] for e in h]) for h in here])
-        met = np.array([sum((not e["fell"]) and e["speed_error"] <= 0.08 for e in h) == 3 for h in here])
+        met = np.array([T.all_meet(h) for h in here])
         falls = np.array([sum(e["fell"] for e in h) for h in here])
         rho = T.spearman(err, there_err)
         agree = (met == there_met).mean()

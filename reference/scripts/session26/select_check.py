@@ -21,10 +21,6 @@ TRANSFER_SEEDS = [1000003, 1, 2]
 HELD_OUT = [11, 12, 13, 14, 15]
 
 
-def met3(eps):
-    return sum((not e["fell"]) and e["speed_error"] <= 0.08 for e in eps) == len(eps)
-
-
 def main():
     jobs = int(sys.argv[sys.argv.index("--jobs") + 1]) if "--jobs" in sys.argv else 1
     brake = sys.argv[sys.argv.index("--brake") + 1] if "--brake" in sys.argv else "8"
@@ -54,7 +50,7 @@ def main():
     for (sess, stem), pair in sorted(runs.items()):
         if set(pair) != {"best", "final"}:
             continue
-        ok = {w: met3(pair[w]["there"]) for w in pair}
+        ok = {w: T.all_meet(pair[w]["there"]) for w in pair}
 
         def score(w, sl):
             eps = here[pair[w]["path"]][sl]

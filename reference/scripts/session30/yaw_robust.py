@@ -20,10 +20,6 @@ from pmtg_reference import transfer as T
 SEEDS = [1000003, 1, 2]
 
 
-def met(e):
-    return (not e["fell"]) and e["speed_error"] <= 0.08
-
-
 def summary(job):
     path, seed, torque = job
     s = T.eval_summary(Path(path), seed, (f"yaw_torque={torque}",))
@@ -49,7 +45,7 @@ def choose(pairs, torques, jobs):
         scored = []
         for f in pair.split(","):
             e = eps[f]
-            n_met, worst = sum(met(x) for x in e), max(x["speed_error"] for x in e)
+            n_met, worst = sum(T.meets(x) for x in e), max(x["speed_error"] for x in e)
             falls = sum(x["fell"] for x in e)
             print(f"{f}: {n_met}/{len(e)} meet the bar{f', {falls} falls' if falls else ''}, errors"
                   f" {min(x['speed_error'] for x in e):.3f}-{worst:.3f}, yaw"
@@ -77,10 +73,10 @@ def main():
     robust, transfers, worst, there_err = [], [], [], []
     for r, eps in zip(rows, runs):
         errs = [e["speed_error"] for e in eps]
-        n_met = sum(met(e) for e in eps)
+        n_met = sum(T.meets(e) for e in eps)
         falls = sum(e["fell"] for e in eps)
         yaws = [e["yaw"] for e in eps]
-        ok_there = all(met(e) for e in r["there"])
+        ok_there = T.all_meet(r["there"])
         robust.append(n_met == len(eps))
         transfers.append(ok_there)
         worst.append(max(errs))
