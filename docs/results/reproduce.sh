@@ -194,6 +194,10 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # Attempt 30 on seeds 5 and 6 as well (attempts 28 and 29 were run on six seeds), started before any result of
   # seeds 1-4 was read.
   for s in 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R30[@]}" --out runs/walk-yawtq05-seed$s; done
+  # Attempt 28 (the best recipe: six of eight seeds transfer) on seeds 9 and 10, to measure its rate on more seeds;
+  # each seed counts as transferring if its best or its final file meets the bar in 3 of 3 episodes there, as before.
+  # Fixed before the runs (session 31), after attempt 30's results.
+  for s in 9 10; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
