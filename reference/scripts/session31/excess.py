@@ -22,6 +22,7 @@ ATTEMPTS = {
                                                "docs/fidelity/session30/transfer-chooser.json"],
     "attempt 29 (session 30, yaw_torque -1:1)": ["docs/fidelity/session30/transfer-attempt29.json", "docs/fidelity/session30/transfer-attempt29-more.json"],
     "attempt 30 (session 31, yaw_torque -0.5:0.5)": ["docs/fidelity/session31/transfer-attempt30.json", "docs/fidelity/session31/transfer-attempt30-more.json"],
+    "attempt 31 (session 31, heading_cost 0.15)": ["docs/fidelity/session31/transfer-attempt31.json"],
 }
 
 
