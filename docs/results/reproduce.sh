@@ -198,8 +198,8 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # each seed counts as transferring if its best or its final file meets the bar in 3 of 3 episodes there, as before.
   # Fixed before the runs (session 31), after attempt 30's results.
   for s in 9 10; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head-seed$s; done
-  # (Session 31 stopped these two runs after 6 of their 62 iterations, for time, with no evaluation result read; their
-  # run folders go on bit for bit with `pmtg-ars train --resume --out runs/walk-head-seed9` (and 10).)
+  # (Session 31 stopped these two runs after 6 of their 62 iterations, with no evaluation result read, and finished them
+  # the same session with `pmtg-ars train --resume --out runs/walk-head-seed9` (and 10), which goes on bit for bit.)
   # Attempt 31: attempt 28 with three times its heading cost (heading_cost=0.15). Over the slow-walk episodes that fall
   # in neither simulator, the median excess of the speed error there over here was +0.044 m/s for attempt 24, +0.018 for
   # attempt 28 (the heading observed and paid at 0.05), +0.029 / +0.034 with a yaw torque in training (attempts 29, 30;
