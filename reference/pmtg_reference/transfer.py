@@ -27,6 +27,10 @@ from . import mirror, ours
 
 REPO = Path(__file__).resolve().parents[2]
 BEGIN, END = "<!-- transfer-table:begin -->", "<!-- transfer-table:end -->"
+SLOW_BAR = 0.08
+"""The paper's success bar on the mean speed error (m/s) of the slow walk."""
+FAST_BAR = 0.16
+"""The bar of the 0.8 m/s fast walk."""
 POLICIES = [
     # Session 12: session 11's PPO models (the best evaluations, exported with their
     # VecNormalize statistics by `python -m pmtg_train export-policy`), and the slow walk
@@ -97,7 +101,7 @@ def committed_policies() -> list[tuple[str, str, float]]:
                 continue
             if isinstance(d, dict) and d.get("env") == "minitaur" and ("weights" in d or "layers" in d):
                 fast = float(d.get("config", {}).get("v_max", 0.4)) > 0.6
-                out.append((str(rel), str(rel), 0.16 if fast else 0.08))
+                out.append((str(rel), str(rel), FAST_BAR if fast else SLOW_BAR))
     return out
 
 
@@ -152,8 +156,14 @@ def slow_walk_rows(files, out_dir: Path):
     (repo-relative paths), and each row's policy with its randomisation
     dropped (`nominal`, written to `out_dir`), by path: what the session
     diagnostics that re-evaluate committed files start from."""
-    rows = [r for f in files for r in json.loads((REPO / f).read_text()) if r["bar"] <= SLOW_BAR]
+    rows = slow_walk_results(files)
     return rows, {r["path"]: nominal(REPO / r["path"], out_dir) for r in rows}
+
+
+def slow_walk_results(files) -> list[dict]:
+    """The slow-walk rows (bar 0.08) of committed transfer JSON files
+    (repo-relative paths), as written: nothing is run or copied."""
+    return [r for f in files for r in json.loads((REPO / f).read_text()) if r["bar"] <= SLOW_BAR]
 
 
 def spearman(a, b) -> float:
@@ -168,10 +178,6 @@ def spearman(a, b) -> float:
         return r
 
     return float(np.corrcoef(rank(a), rank(b))[0, 1])
-
-
-SLOW_BAR = 0.08
-"""The paper's success bar on the mean speed error (m/s) of the slow walk."""
 
 
 def meets(episode, bar: float = SLOW_BAR) -> bool:
@@ -212,7 +218,7 @@ def main(argv=None) -> int:
     seeds = [int(s) for s in a.seeds.split(",")]
     policies = POLICIES
     if a.policies:
-        policies = [(kv.split("=", 1)[0], kv.split("=", 1)[1], 0.16 if "fast" in kv else 0.08) for kv in a.policies.split(",")]
+        policies = [(kv.split("=", 1)[0], kv.split("=", 1)[1], FAST_BAR if "fast" in kv else SLOW_BAR) for kv in a.policies.split(",")]
     elif a.all:
         policies = committed_policies()
     lines = ["| policy | here: speed error, falls | reference: speed error, falls |", "|---|---|---|"]

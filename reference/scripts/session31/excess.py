@@ -10,28 +10,25 @@ the median final |yaw| there. Reads committed files only; runs nothing.
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
-from pmtg_reference.transfer import REPO, SLOW_BAR
+from pmtg_reference.transfer import slow_walk_results
 
+# name -> (the run folders' stem, the transfer JSON files that hold its rows)
 ATTEMPTS = {
-    "attempt 24 (session 27)": ["docs/fidelity/session27/transfer-attempt24-25.json", "docs/fidelity/session27/transfer-attempt24-more.json"],
-    "attempt 28 (session 29, heading paid)": ["docs/fidelity/session29/transfer-attempt28.json", "docs/fidelity/session29/transfer-attempt28-more.json",
-                                               "docs/fidelity/session30/transfer-chooser.json"],
-    "attempt 29 (session 30, yaw_torque -1:1)": ["docs/fidelity/session30/transfer-attempt29.json", "docs/fidelity/session30/transfer-attempt29-more.json"],
-    "attempt 30 (session 31, yaw_torque -0.5:0.5)": ["docs/fidelity/session31/transfer-attempt30.json", "docs/fidelity/session31/transfer-attempt30-more.json"],
-    "attempt 31 (session 31, heading_cost 0.15)": ["docs/fidelity/session31/transfer-attempt31.json"],
+    "attempt 24 (session 27)": ("walk-lead", ["docs/fidelity/session27/transfer-attempt24-25.json", "docs/fidelity/session27/transfer-attempt24-more.json"]),
+    "attempt 28 (session 29, heading paid)": ("walk-head", ["docs/fidelity/session29/transfer-attempt28.json", "docs/fidelity/session29/transfer-attempt28-more.json",
+                                                            "docs/fidelity/session30/transfer-chooser.json"]),
+    "attempt 29 (session 30, yaw_torque -1:1)": ("walk-yawtq", ["docs/fidelity/session30/transfer-attempt29.json", "docs/fidelity/session30/transfer-attempt29-more.json"]),
+    "attempt 30 (session 31, yaw_torque -0.5:0.5)": ("walk-yawtq05", ["docs/fidelity/session31/transfer-attempt30.json", "docs/fidelity/session31/transfer-attempt30-more.json"]),
+    "attempt 31 (session 31, heading_cost 0.15)": ("walk-head15", ["docs/fidelity/session31/transfer-attempt31.json"]),
 }
 
 
 def main() -> None:
     print("attempt | files | episodes up in both | median error here | there | median excess there | median |yaw| there")
-    for name, files in ATTEMPTS.items():
-        rows = [r for f in files for r in json.loads((REPO / f).read_text()) if r["bar"] <= SLOW_BAR]
-        if name.startswith("attempt 24"):
-            rows = [r for r in rows if "walk-lead-seed" in r["path"]]
+    for name, (stem, files) in ATTEMPTS.items():
+        rows = [r for r in slow_walk_results(files) if f"/{stem}-seed" in r["path"]]
         pairs = [(h, t) for r in rows for h, t in zip(r["here"], r["there"]) if not h["fell"] and not t["fell"]]
         here = np.array([h["speed_error"] for h, _ in pairs])
         there = np.array([t["speed_error"] for _, t in pairs])
