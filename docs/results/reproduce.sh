@@ -207,6 +207,12 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # Seeds 1-3, fixed in this file before their results (session 31).
   HEAD3=(--config yaw_observation=true --config heading_cost=0.15)
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD3[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head15-seed$s; done
+  # Session 32: attempt 32, attempt 28 with two fifths of its heading cost (heading_cost=0.02). Over heading costs 0
+  # (attempt 24), 0.05 (28) and 0.15 (31) the reference's excess speed error was +0.044, +0.018 and +0.081 m/s
+  # (reference/scripts/session31/excess.py) and the seeds transferring 3 of 4, 6 of 10 and 0 of 3: the cost helps,
+  # then hurts. The question: is the best cost below 0.05? Seeds 1-3, fixed in this file before their results (session 32).
+  HEAD02=(--config yaw_observation=true --config heading_cost=0.02)
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD02[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head02-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
