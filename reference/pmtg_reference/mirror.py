@@ -215,13 +215,13 @@ class MirrorEnv:
     def __init__(self, config: dict | None = None, **reference_overrides):
         self.c = resolve(config)
         c = self.c
-        disturbances = ("shake_roll_torque", "shake_pitch_torque", "surge_force", "yaw_torque")
+        disturbances = ("shake_roll_torque", "shake_pitch_torque", "surge_force", "yaw_torque", "stride_asymmetry")
         shaken = [k for k in disturbances if float(c.get(k, 0.0)) != 0.0]
         if shaken:
-            # A training disturbance (a torque or force on the chassis this
-            # mirror does not apply): run the policy without it, as
-            # transfer.nominal does.
-            raise ValueError(f"{', '.join(shaken)} != 0: the chassis shake, surge and yaw torque are training disturbances the mirror does not apply; drop them from the config")
+            # A training disturbance (a torque or force on the chassis, or a
+            # skew of the commanded strides, this mirror does not apply): run
+            # the policy without it, as transfer.nominal does.
+            raise ValueError(f"{', '.join(shaken)} != 0: the chassis shake, surge and yaw torque and the stride asymmetry are training disturbances the mirror does not apply; drop them from the config")
         self.ctl = Controller(c)
         self.v_max = c["v_max"]
         self.sigma = c["sigma_ratio"] * c["v_max"]

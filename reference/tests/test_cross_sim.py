@@ -109,10 +109,10 @@ def test_the_mirror_runs_mlp_policy_files_as_pmtg_ars_does():
 
 
 def test_the_mirror_refuses_the_chassis_shake_and_surge_and_transfer_drops_them(tmp_path):
-    """The shake, the surge and the yaw torque are training disturbances the
-    mirror does not apply: asked for, each is refused by name; a policy
-    trained with them randomised runs on the nominal config (all 0) in both
-    simulators."""
+    """The shake, the surge, the yaw torque and the stride asymmetry are
+    training disturbances the mirror does not apply: asked for, each is
+    refused by name; a policy trained with them randomised runs on the
+    nominal config (all 0) in both simulators."""
     import json
 
     from pmtg_reference import transfer
@@ -123,7 +123,9 @@ def test_the_mirror_refuses_the_chassis_shake_and_surge_and_transfer_drops_them(
         mirror.MirrorEnv({"surge_force": 6.0})
     with pytest.raises(ValueError, match="yaw_torque"):
         mirror.MirrorEnv({"yaw_torque": -0.5})
-    mirror.MirrorEnv({"shake_pitch_torque": 0.0, "surge_force": 0.0, "yaw_torque": 0.0})
+    with pytest.raises(ValueError, match="stride_asymmetry"):
+        mirror.MirrorEnv({"stride_asymmetry": 0.05})
+    mirror.MirrorEnv({"shake_pitch_torque": 0.0, "surge_force": 0.0, "yaw_torque": 0.0, "stride_asymmetry": 0.0})
     src = suite.REPO / "docs/fidelity/session12/walk-shake-seed1.best-policy.json"
     p = json.loads(src.read_text())
     assert p["config"]["randomize_shake_pitch_torque"] > 0
@@ -141,6 +143,12 @@ def test_the_mirror_refuses_the_chassis_shake_and_surge_and_transfer_drops_them(
     turned.write_text(json.dumps(p))
     out = json.loads(transfer.nominal(turned, tmp_path).read_text())["config"]
     assert not any(k.startswith(("yaw_torque", "randomize_yaw_")) for k in out)
+    p["config"].update(stride_asymmetry=0.0, randomize_stride_asymmetry=0.05)
+    (tmp_path / "skewed").mkdir()
+    skewed = tmp_path / "skewed" / src.name
+    skewed.write_text(json.dumps(p))
+    out = json.loads(transfer.nominal(skewed, tmp_path).read_text())["config"]
+    assert not any(k.startswith(("stride_", "randomize_stride_")) for k in out)
 
 
 def test_the_bar_is_no_fall_and_a_speed_error_at_most_its_bound():

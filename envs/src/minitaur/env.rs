@@ -94,6 +94,8 @@ struct EpisodeParams {
     shake: [f64; 3],
     /// Constant yaw torque (N m, chassis z axis).
     yaw_torque: f64,
+    /// Left legs' swing times `1 + k`, right legs' times `1 - k`.
+    stride_asymmetry: f64,
 }
 
 /// One Minitaur.
@@ -139,7 +141,13 @@ impl Minitaur {
     pub fn new(c: &Config) -> Result<Self, EnvError> {
         let Plan { s, layer, spec, max_steps } = Self::plan(c)?;
         let obs_dim = spec.observation.dim();
-        let ep = EpisodeParams { latency: s.latency, imu_noise: s.imu_noise, shake: s.shake, yaw_torque: s.yaw_torque };
+        let ep = EpisodeParams {
+            latency: s.latency,
+            imu_noise: s.imu_noise,
+            shake: s.shake,
+            yaw_torque: s.yaw_torque,
+            stride_asymmetry: s.stride_asymmetry,
+        };
         let v_max_bound = s.task.v_max;
         Ok(Self {
             spec,
@@ -314,6 +322,7 @@ impl Minitaur {
             imu_noise: self.s.imu_noise,
             shake: self.s.shake,
             yaw_torque: self.s.yaw_torque,
+            stride_asymmetry: self.s.stride_asymmetry,
         };
         for (r, &v) in self.s.randomize.iter().zip(drawn) {
             match r.key {
@@ -334,6 +343,7 @@ impl Minitaur {
                 RandomKey::RailStaleDepth => robot.model.rail_stale_depth = v,
                 RandomKey::RailStaleLead => robot.model.rail_stale_lead = v,
                 RandomKey::YawTorque => ep.yaw_torque = v,
+                RandomKey::StrideAsymmetry => ep.stride_asymmetry = v,
             }
         }
         (robot, ep)
@@ -433,6 +443,13 @@ impl Env for Minitaur {
         } else {
             for (u, a) in u.iter_mut().zip(action) {
                 *u = f64::from(*a);
+            }
+        }
+        if self.ep.stride_asymmetry != 0.0 {
+            // Skipped at 0, so an episode without it keeps its bits.
+            for l in 0..4 {
+                let k = if leg::is_left(l) { self.ep.stride_asymmetry } else { -self.ep.stride_asymmetry };
+                u[2 * l] *= 1.0 + k;
             }
         }
         for l in 0..4 {
@@ -777,12 +794,12 @@ mod randomization_tests {
 
     /// Two figures of each of `steps` zero-action control steps from a reset
     /// with `seed`, picked from the observation and the info row.
-    fn zero_action_rows(
+    fn zero_action_rows<const N: usize>(
         env: &mut Minitaur,
         seed: u64,
         steps: usize,
-        pick: impl Fn(&[f32], &[f32]) -> [f32; 2],
-    ) -> Vec<[f32; 2]> {
+        pick: impl Fn(&[f32], &[f32]) -> [f32; N],
+    ) -> Vec<[f32; N]> {
         let mut obs = vec![0.0; env.spec().observation.dim()];
         let mut info = vec![0.0; env.spec().info_keys.len()];
         let mut rng = Rng::new(seed);
@@ -906,6 +923,56 @@ mod randomization_tests {
                 torques[seed as usize]
             );
         }
+    }
+
+    /// [`unpushed`] on the slow-walk recipe's rail model (`docs/results/reproduce.sh`'s `FIX`, `BUL`, `STEP`).
+    fn recipe_unpushed(pairs: &[(&str, f64)]) -> Minitaur {
+        let mut o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), Value::Number(*v))).collect();
+        o.insert("settle_seconds".into(), Value::Number(0.0));
+        o.insert("pushes".into(), Value::Flag(false));
+        o.insert("contact_recycling".into(), Value::Flag(false));
+        o.insert("rail_clearance".into(), Value::Number(0.000038));
+        for (k, v) in [("rail_manifold", "bullet"), ("rail_stick_trigger", "stale"), ("rail_stale_test", "in_step")] {
+            o.insert(k.into(), Value::Text(v.into()));
+        }
+        Minitaur::new(&MinitaurKind::new().schema().resolve(&o).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn the_stride_asymmetry_steers_the_walk_its_way_and_a_range_draws_both_signs() {
+        let walk = |k: f64| headings(&mut recipe_unpushed(&[("stride_asymmetry", k)]), 3, 2500);
+        let still = walk(0.0);
+        let absent = headings(&mut recipe_unpushed(&[]), 3, 2500);
+        assert_eq!(still, absent, "stride_asymmetry = 0 is the undisturbed episode bit for bit");
+        let last = |rows: &[[f32; 2]]| rows[rows.len() - 1][0];
+        // On the recipe's model a longer left stride turns the open-loop
+        // walk clockwise (yaw falls), a longer right stride counter-clockwise:
+        // by more than half a radian in 25 s beyond its own drift at k = 0.2
+        // (-1.7 and +1.1 rad when written).
+        let (left_long, right_long) = (walk(0.2), walk(-0.2));
+        assert!(last(&left_long) < last(&still) - 0.5, "k = +0.2: yaw {} against {}", last(&left_long), last(&still));
+        assert!(last(&right_long) > last(&still) + 0.5, "k = -0.2: yaw {} against {}", last(&right_long), last(&still));
+        // The swing is scaled per side; the extension is untouched.
+        let keys = unpushed(&[]).spec().info_keys.clone();
+        let at = |name: &str| keys.iter().position(|k| k == name).unwrap();
+        let (s0, e0, s2, e2) = (at("swing_0"), at("extension_0"), at("swing_2"), at("extension_2"));
+        let poses = |k: f64| {
+            zero_action_rows(&mut unpushed(&[("stride_asymmetry", k)]), 3, 40, |_, i| [i[s0], i[e0], i[s2], i[e2]])
+        };
+        let (plain, skewed) = (poses(0.0), poses(0.1));
+        let moving: Vec<_> =
+            plain.iter().zip(&skewed).filter(|(p, _)| p[0].abs() > 1e-3 && p[2].abs() > 1e-3).collect();
+        assert!(moving.len() > 20, "the legs swing in {} of 40 steps", moving.len());
+        for (p, q) in moving {
+            assert!((q[0] / p[0] - 1.1).abs() < 1e-4 && (q[2] / p[2] - 0.9).abs() < 1e-4, "{p:?} -> {q:?}");
+            assert!(q[1] == p[1] && q[3] == p[3], "{p:?} -> {q:?}");
+        }
+        // Randomised over both signs: each episode's k is its seed's.
+        let mut env = unpushed(&[("randomize_stride_asymmetry", 0.2)]);
+        let ks: Vec<f32> = (0..12).map(|seed| drawn(&mut env, seed)[0]).collect();
+        assert!(ks.iter().all(|k| (-0.2..=0.2).contains(k)), "{ks:?}");
+        assert!(ks.iter().any(|&k| k < -0.15) && ks.iter().any(|&k| k > 0.15), "{ks:?}");
+        assert_eq!(drawn(&mut env, 5), drawn(&mut env, 5), "a seed fixes k");
     }
 
     #[test]

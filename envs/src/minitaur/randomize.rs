@@ -13,7 +13,7 @@ pub(crate) const RANDOMIZE_DOC: &str = "half-width of the per-episode randomisat
 
 /// The keys that may be randomised per episode, in the order their values
 /// are drawn from the episode's random stream.
-pub const RANDOMIZABLE: [&str; 17] = [
+pub const RANDOMIZABLE: [&str; 18] = [
     "friction",
     "mass_scale",
     "motor_strength",
@@ -31,6 +31,7 @@ pub const RANDOMIZABLE: [&str; 17] = [
     "rail_stale_depth",
     "rail_stale_lead",
     "yaw_torque",
+    "stride_asymmetry",
 ];
 
 /// A key that may be randomised per episode, in [`RANDOMIZABLE`] order.
@@ -70,11 +71,13 @@ pub enum RandomKey {
     RailStaleLead,
     /// `yaw_torque`.
     YawTorque,
+    /// `stride_asymmetry`.
+    StrideAsymmetry,
 }
 
 impl RandomKey {
     /// Every randomizable key, in draw order.
-    pub const ALL: [RandomKey; 17] = [
+    pub const ALL: [RandomKey; 18] = [
         RandomKey::Friction,
         RandomKey::MassScale,
         RandomKey::MotorStrength,
@@ -92,6 +95,7 @@ impl RandomKey {
         RandomKey::RailStaleDepth,
         RandomKey::RailStaleLead,
         RandomKey::YawTorque,
+        RandomKey::StrideAsymmetry,
     ];
 
     /// The config key's name.

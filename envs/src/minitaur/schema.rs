@@ -275,6 +275,14 @@ impl MinitaurKind {
                     )
                     .per_episode(),
                     K::number(
+                        "stride_asymmetry",
+                        "an asymmetry k of the commanded stride for the whole episode: each left leg's swing times 1 + k, each right leg's times 1 - k, before the leg poses are clipped; > 0 lengthens the left strides and turns the walk right (clockwise seen from above). A training disturbance for the heading drift each simulator has of its own sign, through the legs, where both simulators steer alike (docs/fidelity.md, sessions 29 and 32), meant to be randomised over both signs; 0: none",
+                        0.0,
+                        -0.5,
+                        0.5,
+                    )
+                    .per_episode(),
+                    K::number(
                         "speed_observation_tau",
                         "observe the forward speed: > 0 appends measured_speed, the control step's world-x speed (the reward's v) through a first-order low-pass of this time constant (s), as a motion-capture or odometry estimate would give it; 0: not observed (the paper's 4-D IMU observation)",
                         0.0,
@@ -380,6 +388,7 @@ impl MinitaurKind {
                     K::number("randomize_rail_stale_depth", RANDOMIZE_DOC, 0.0, 0.0, 1e-4),
                     K::number("randomize_rail_stale_lead", RANDOMIZE_DOC, 0.0, 0.0, 1.0),
                     K::number("randomize_yaw_torque", RANDOMIZE_DOC, 0.0, 0.0, 5.0),
+                    K::number("randomize_stride_asymmetry", RANDOMIZE_DOC, 0.0, 0.0, 0.5),
                     K::integer(
                         "debug_blowup_at_step",
                         "test hook: at this control step the physics state is set to NaN, as a solver blow-up would (0: never)",

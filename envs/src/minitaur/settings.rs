@@ -37,6 +37,9 @@ pub(crate) struct Settings {
     pub shake: [f64; 3],
     /// Constant yaw torque (N m, chassis z) unless randomised.
     pub yaw_torque: f64,
+    /// Stride asymmetry `k` (left swing times `1 + k`, right `1 - k`)
+    /// unless randomised.
+    pub stride_asymmetry: f64,
     /// Time constant (s) of the observed forward speed's low-pass; 0: the
     /// speed is not observed.
     pub speed_tau: f64,
@@ -82,6 +85,7 @@ impl Settings {
             latency: c.number("latency"),
             shake: [c.number("shake_roll_torque"), c.number("shake_pitch_torque"), c.number("surge_force")],
             yaw_torque: c.number("yaw_torque"),
+            stride_asymmetry: c.number("stride_asymmetry"),
             speed_tau: c.number("speed_observation_tau"),
             speed_integral_limit: c.number("speed_integral_limit"),
             yaw_observation: c.flag("yaw_observation"),

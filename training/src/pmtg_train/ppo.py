@@ -756,7 +756,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if env_id == "minitaur":
             e.add_argument("--randomize", metavar="SPEC",
                            help="domain randomisation KEY=LOW:HIGH,... (friction, mass_scale, motor_strength, latency, "
-                                "imu_noise, ground_contact_frequency, self_contact_frequency, shake_roll_torque, shake_pitch_torque, surge_force, rail_clearance, link_friction, rail_stick, rail_brake_torque, rail_stale_depth, rail_stale_lead, yaw_torque), drawn per episode from its seed")
+                                "imu_noise, ground_contact_frequency, self_contact_frequency, shake_roll_torque, shake_pitch_torque, surge_force, rail_clearance, link_friction, rail_stick, rail_brake_torque, rail_stale_depth, rail_stale_lead, yaw_torque, stride_asymmetry), drawn per episode from its seed")
         e.add_argument("--target", help="a running pmtg-server HOST:PORT (default: start one)")
         e.add_argument("--out", default=f"runs/ppo-{env_id}", help="folder for one sub-folder per run")
         e.add_argument("--tensorboard", help="write TensorBoard logs under this folder")
