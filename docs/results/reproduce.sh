@@ -213,6 +213,16 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # then hurts. The question: is the best cost below 0.05? Seeds 1-3, fixed in this file before their results (session 32).
   HEAD02=(--config yaw_observation=true --config heading_cost=0.02)
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD02[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head02-seed$s; done
+  # Attempt 33: attempt 28 with a stride asymmetry drawn per episode from -0.2 to 0.2 (stride_asymmetry, a training
+  # disturbance: each left leg's commanded swing times 1 + k, each right leg's times 1 - k). Attempt 28's misses there
+  # are heading drifts its policies never met here; a chassis yaw torque in training (attempts 29, 30) held the heading
+  # there better but raised the speed error, and the reference has no such torque. A skewed stride turns the slow walk's
+  # TG alike in both simulators on the recipe's model (reference/scripts/session29/steer.py walk-s2 with the recipe's
+  # keys: -3.47 rad per unit k here, -3.35 there; docs/fidelity/session32/steer-recipe.txt); at k = +-0.2 the TG alone
+  # turns -1.7 / +1.1 rad in 25 s (reference/scripts/session32/stride.py), the size of the drifts seen there. Seeds 1-3,
+  # fixed in this file before their results (session 32).
+  R33=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_lead=0:1,stride_asymmetry=-0.2:0.2)
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R33[@]}" --out runs/walk-stride-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
