@@ -199,10 +199,24 @@ def cell(rs, bar) -> str:
     return f"{min(errs):.3f}-{max(errs):.3f} m/s, {falls} falls, {met}/{len(rs)} meet the bar"
 
 
+def parse_policies(spec: str) -> list[tuple[str, str, float]]:
+    """`--policies`: comma-separated `name=path` or bare `path` entries (a
+    bare path is its own name), each with its bar: the fast walk's when
+    "fast" is in the entry, else the slow walk's."""
+    out = []
+    for entry in spec.split(","):
+        name, _, path = entry.strip().rpartition("=")
+        if not path:
+            raise SystemExit(f"--policies: entry {entry!r} has no path (expected name=path or path)")
+        out.append((name or path, path, FAST_BAR if "fast" in entry else SLOW_BAR))
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="1000003,1,2")
-    ap.add_argument("--policies", default=None, help="name=path,... instead of the listed ones")
+    ap.add_argument("--policies", default=None,
+                    help="name=path,... or path,... (repo-relative; a path alone is its own name) instead of the listed ones")
     ap.add_argument("--all", action="store_true",
                     help="every Minitaur policy file under docs/results and docs/fidelity instead of the listed ones")
     ap.add_argument("--jobs", type=int, default=1, help="episodes run at once (processes; default 1)")
@@ -218,7 +232,7 @@ def main(argv=None) -> int:
     seeds = [int(s) for s in a.seeds.split(",")]
     policies = POLICIES
     if a.policies:
-        policies = [(kv.split("=", 1)[0], kv.split("=", 1)[1], FAST_BAR if "fast" in kv else SLOW_BAR) for kv in a.policies.split(",")]
+        policies = parse_policies(a.policies)
     elif a.all:
         policies = committed_policies()
     lines = ["| policy | here: speed error, falls | reference: speed error, falls |", "|---|---|---|"]

@@ -166,6 +166,19 @@ def test_the_bar_is_no_fall_and_a_speed_error_at_most_its_bound():
     assert transfer.cell(eps, 0.08) == "0.050-0.081 m/s, 0 falls, 2/3 meet the bar"
 
 
+def test_policies_are_named_paths_or_bare_paths_and_an_empty_entry_is_refused():
+    """`transfer --policies`: `name=path` or a bare path (its own name); the
+    fast walk's bar where the entry says fast; an entry without a path is
+    refused by name, not an IndexError."""
+    from pmtg_reference import transfer
+
+    got = transfer.parse_policies("a=docs/x.json,docs/walk-fast-seed2.best-policy.json")
+    assert got == [("a", "docs/x.json", transfer.SLOW_BAR),
+                   ("docs/walk-fast-seed2.best-policy.json", "docs/walk-fast-seed2.best-policy.json", transfer.FAST_BAR)]
+    with pytest.raises(SystemExit, match="entry 'b=' has no path"):
+        transfer.parse_policies("a=docs/x.json,b=")
+
+
 def test_the_suites_set_changes_this_projects_side_only(monkeypatch):
     """`suite --set KEY=VALUE` runs this project's side with a model key
     changed (here the pre-suite capsule feet, which stand 4.5 mm higher) and
