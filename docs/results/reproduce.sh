@@ -223,6 +223,9 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # fixed in this file before their results (session 32).
   R33=(--randomize rail_stick=0:1,link_friction=0.5:1.5,rail_brake_torque=4:12,rail_stale_lead=0:1,stride_asymmetry=-0.2:0.2)
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R33[@]}" --out runs/walk-stride-seed$s; done
+  # Attempt 33 on seeds 4-6, to measure its rate on more seeds (a seed transfers if its best or final file meets the bar
+  # in 3 of 3 episodes there). Fixed in this file before their runs (session 32), after seeds 1-3's results.
+  for s in 4 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R33[@]}" --out runs/walk-stride-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
