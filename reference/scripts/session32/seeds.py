@@ -1,0 +1,57 @@
+"""Which training seeds transfer, per slow-walk attempt, from the committed transfer files.
+
+A seed transfers when its best or its final file meets the bar in all of its episodes there (3 of 3), as every
+session since 25 has counted. Printed: per attempt, each seed's mark (T transfers, . does not), the rate and its cube, and, for the
+pooled rate p of the attempts listed, the chance p^3 that three seeds all transfer if each did so independently with
+probability p: what issue 10's item 4 (three canonical seeds) asks of one recipe. Reads committed files only.
+
+    cd reference && PYTHONPATH=. ../.venv-ref/bin/python scripts/session32/seeds.py
+"""
+
+from __future__ import annotations
+
+import re
+from collections import defaultdict
+
+from pmtg_reference.transfer import all_meet, slow_walk_results
+
+# name -> (the run folders' stem, the transfer JSON files that hold its rows)
+ATTEMPTS = {
+    "attempt 24 (heading not observed)": ("walk-lead", ["docs/fidelity/session27/transfer-attempt24-25.json", "docs/fidelity/session27/transfer-attempt24-more.json"]),
+    "attempt 28 (heading_cost 0.05)": ("walk-head", ["docs/fidelity/session29/transfer-attempt28.json", "docs/fidelity/session29/transfer-attempt28-more.json",
+                                                     "docs/fidelity/session30/transfer-chooser.json", "docs/fidelity/session31/transfer-attempt28-seed9-10.json"]),
+    "attempt 29 (yaw_torque -1:1)": ("walk-yawtq", ["docs/fidelity/session30/transfer-attempt29.json", "docs/fidelity/session30/transfer-attempt29-more.json"]),
+    "attempt 30 (yaw_torque -0.5:0.5)": ("walk-yawtq05", ["docs/fidelity/session31/transfer-attempt30.json", "docs/fidelity/session31/transfer-attempt30-more.json"]),
+    "attempt 31 (heading_cost 0.15)": ("walk-head15", ["docs/fidelity/session31/transfer-attempt31.json"]),
+    "attempt 32 (heading_cost 0.02)": ("walk-head02", ["docs/fidelity/session32/transfer-attempt32.json"]),
+    "attempt 33 (stride_asymmetry -0.2:0.2)": ("walk-stride", ["docs/fidelity/session32/transfer-attempt33.json"]),
+}
+
+
+def seeds_of(stem: str, files) -> dict[int, bool]:
+    pattern = re.compile(rf"/{re.escape(stem)}-seed(\d+)\.(best|final)-policy\.json$")
+    out: dict[int, bool] = defaultdict(bool)
+    for r in slow_walk_results(files):
+        m = pattern.search(r["path"])
+        if m:
+            out[int(m.group(1))] |= all_meet(r["there"])
+    return dict(sorted(out.items()))
+
+
+def main() -> None:
+    hits = total = 0
+    print("attempt | seeds (T transfers) | transferring | of seeds 1-3 | its rate cubed")
+    for name, (stem, files) in ATTEMPTS.items():
+        s = seeds_of(stem, files)
+        marks = " ".join(f"{k}:{'T' if v else '.'}" for k, v in s.items())
+        canon = sum(v for k, v in s.items() if k <= 3)
+        rate = sum(s.values()) / len(s)
+        print(f"{name} | {marks} | {sum(s.values())} of {len(s)} | {canon} of {sum(1 for k in s if k <= 3)} | {rate ** 3:.2f}")
+        hits += sum(s.values())
+        total += len(s)
+    p = hits / total
+    print(f"pooled: {hits} of {total} seeds transfer, p = {p:.2f}; three independent seeds all transfer with p^3 = {p ** 3:.2f}")
+
+
+if __name__ == "__main__":
+    main()
