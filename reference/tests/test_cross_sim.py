@@ -117,38 +117,27 @@ def test_the_mirror_refuses_the_chassis_shake_and_surge_and_transfer_drops_them(
 
     from pmtg_reference import transfer
 
-    with pytest.raises(ValueError, match="shake_pitch_torque"):
-        mirror.MirrorEnv({"shake_pitch_torque": 2.5})
-    with pytest.raises(ValueError, match="surge_force"):
-        mirror.MirrorEnv({"surge_force": 6.0})
-    with pytest.raises(ValueError, match="yaw_torque"):
-        mirror.MirrorEnv({"yaw_torque": -0.5})
-    with pytest.raises(ValueError, match="stride_asymmetry"):
-        mirror.MirrorEnv({"stride_asymmetry": 0.05})
-    mirror.MirrorEnv({"shake_pitch_torque": 0.0, "surge_force": 0.0, "yaw_torque": 0.0, "stride_asymmetry": 0.0})
+    disturbances = {"shake_pitch_torque": 2.5, "surge_force": 6.0, "yaw_torque": -0.5, "stride_asymmetry": 0.05}
+    for key, value in disturbances.items():
+        with pytest.raises(ValueError, match=key):
+            mirror.MirrorEnv({key: value})
+    mirror.MirrorEnv(dict.fromkeys(disturbances, 0.0))
     src = suite.REPO / "docs/fidelity/session12/walk-shake-seed1.best-policy.json"
     p = json.loads(src.read_text())
     assert p["config"]["randomize_shake_pitch_torque"] > 0
     out = json.loads(transfer.nominal(src, tmp_path).read_text())["config"]
     assert not any(k.startswith(("shake_", "randomize_shake_")) for k in out)
-    p["config"].update(surge_force=5.0, randomize_surge_force=5.0)
-    (tmp_path / "surged").mkdir()
-    surged = tmp_path / "surged" / src.name
-    surged.write_text(json.dumps(p))
-    out = json.loads(transfer.nominal(surged, tmp_path).read_text())["config"]
-    assert not any(k.startswith(("shake_", "randomize_shake_", "surge_", "randomize_surge_")) for k in out)
-    p["config"].update(yaw_torque=0.0, randomize_yaw_torque=1.0)
-    (tmp_path / "turned").mkdir()
-    turned = tmp_path / "turned" / src.name
-    turned.write_text(json.dumps(p))
-    out = json.loads(transfer.nominal(turned, tmp_path).read_text())["config"]
-    assert not any(k.startswith(("yaw_torque", "randomize_yaw_")) for k in out)
-    p["config"].update(stride_asymmetry=0.0, randomize_stride_asymmetry=0.05)
-    (tmp_path / "skewed").mkdir()
-    skewed = tmp_path / "skewed" / src.name
-    skewed.write_text(json.dumps(p))
-    out = json.loads(transfer.nominal(skewed, tmp_path).read_text())["config"]
-    assert not any(k.startswith(("stride_", "randomize_stride_")) for k in out)
+    # Each further disturbance randomised on top: all of them dropped.
+    dropped = ["shake_", "randomize_shake_"]
+    for name, key, (value, width) in [("surged", "surge_force", (5.0, 5.0)), ("turned", "yaw_torque", (0.0, 1.0)),
+                                      ("skewed", "stride_asymmetry", (0.0, 0.05))]:
+        p["config"].update({key: value, f"randomize_{key}": width})
+        (tmp_path / name).mkdir()
+        randomised = tmp_path / name / src.name
+        randomised.write_text(json.dumps(p))
+        out = json.loads(transfer.nominal(randomised, tmp_path).read_text())["config"]
+        dropped += [key, f"randomize_{key}"]
+        assert not any(k.startswith(tuple(dropped)) for k in out), (name, sorted(out))
 
 
 def test_the_bar_is_no_fall_and_a_speed_error_at_most_its_bound():

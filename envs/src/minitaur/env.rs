@@ -792,7 +792,7 @@ mod randomization_tests {
         }
     }
 
-    /// Two figures of each of `steps` zero-action control steps from a reset
+    /// `N` figures of each of `steps` zero-action control steps from a reset
     /// with `seed`, picked from the observation and the info row.
     fn zero_action_rows<const N: usize>(
         env: &mut Minitaur,
@@ -927,8 +927,7 @@ mod randomization_tests {
 
     /// [`unpushed`] on the slow-walk recipe's rail model (`docs/results/reproduce.sh`'s `FIX`, `BUL`, `STEP`).
     fn recipe_unpushed(pairs: &[(&str, f64)]) -> Minitaur {
-        let mut o: Overrides = pairs.iter().map(|(k, v)| ((*k).to_owned(), Value::Number(*v))).collect();
-        o.insert("settle_seconds".into(), Value::Number(0.0));
+        let mut o = overrides(pairs);
         o.insert("pushes".into(), Value::Flag(false));
         o.insert("contact_recycling".into(), Value::Flag(false));
         o.insert("rail_clearance".into(), Value::Number(0.000038));
