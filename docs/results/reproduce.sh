@@ -213,6 +213,9 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # then hurts. The question: is the best cost below 0.05? Seeds 1-3, fixed in this file before their results (session 32).
   HEAD02=(--config yaw_observation=true --config heading_cost=0.02)
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD02[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head02-seed$s; done
+  # Attempt 32 on seeds 4-6, to measure its rate on more seeds (session 32's seeds.py: at three seeds the recipes cannot
+  # be told apart). Fixed in this file before their runs (session 32), after seeds 1-3's results.
+  for s in 4 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD02[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-head02-seed$s; done
   # Attempt 33: attempt 28 with a stride asymmetry drawn per episode from -0.2 to 0.2 (stride_asymmetry, a training
   # disturbance: each left leg's commanded swing times 1 + k, each right leg's times 1 - k). Attempt 28's misses there
   # are heading drifts its policies never met here; a chassis yaw torque in training (attempts 29, 30) held the heading
