@@ -18,7 +18,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from pmtg_reference.transfer import REPO, SLOW_BAR, all_meet, slow_walk_results
+from pmtg_reference.transfer import REPO, all_meet, meets, slow_walk_results
 
 # name -> (the run folders' stem, the transfer JSON files that hold its rows)
 ATTEMPTS = {
@@ -50,7 +50,7 @@ def share_meeting_here(stem: str, seed: int) -> float | None:
     if not curves:
         return None
     rows = list(csv.DictReader(curves[0].open()))
-    return sum(float(r["eval_fell"]) == 0 and float(r["eval_speed_error"]) <= SLOW_BAR for r in rows) / len(rows)
+    return sum(meets({"fell": float(r["eval_fell"]) != 0, "speed_error": float(r["eval_speed_error"])}) for r in rows) / len(rows)
 
 
 def main() -> None:
