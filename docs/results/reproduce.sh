@@ -229,6 +229,16 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # Attempt 33 on seeds 4-6, to measure its rate on more seeds (a seed transfers if its best or final file meets the bar
   # in 3 of 3 episodes there). Fixed in this file before their runs (session 32), after seeds 1-3's results.
   for s in 4 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" --config sigma_ratio=0.25 "${R33[@]}" --out runs/walk-stride-seed$s; done
+  # Session 33: attempt 34, attempt 28 with the slow walk's TG moved to where both simulators walk alike. The same leg
+  # commands replayed in both (reference/scripts/session33/gain.py: the TG alone, open loop, 15 s, three perturbed runs
+  # per case) give the reference 0.55-0.62 of this model's speed at walk-s2's nominal point (2.69 Hz, amplitude 0.325),
+  # 0.76-0.85 at amplitude 0.325-0.45 and 2.3 Hz, and 0.95-1.08 at amplitude 0.5 (2.3-2.69 Hz), on the nominal model
+  # and at R24's centre alike; at 2.3 Hz, amplitude 0.5, the TG alone walks 0.39-0.41 m/s here and 0.42-0.44 there, the
+  # hold's target. The gap at small amplitude is the rail contact's (self-collision off in both: 0.91-0.94). The
+  # question: does a policy trained around that point transfer more often? Seeds 1-3, fixed in this file before their
+  # results (session 33).
+  OP=(--config tg_nominal_frequency=2.3 --config tg_nominal_amplitude=0.5)
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" "${OP[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-op-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then
