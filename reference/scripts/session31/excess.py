@@ -12,19 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pmtg_reference.attempts import ATTEMPTS
 from pmtg_reference.transfer import slow_walk_results
-
-# name -> (the run folders' stem, the transfer JSON files that hold its rows)
-ATTEMPTS = {
-    "attempt 24 (session 27)": ("walk-lead", ["docs/fidelity/session27/transfer-attempt24-25.json", "docs/fidelity/session27/transfer-attempt24-more.json"]),
-    "attempt 28 (session 29, heading paid)": ("walk-head", ["docs/fidelity/session29/transfer-attempt28.json", "docs/fidelity/session29/transfer-attempt28-more.json",
-                                                            "docs/fidelity/session30/transfer-chooser.json"]),
-    "attempt 29 (session 30, yaw_torque -1:1)": ("walk-yawtq", ["docs/fidelity/session30/transfer-attempt29.json", "docs/fidelity/session30/transfer-attempt29-more.json"]),
-    "attempt 30 (session 31, yaw_torque -0.5:0.5)": ("walk-yawtq05", ["docs/fidelity/session31/transfer-attempt30.json", "docs/fidelity/session31/transfer-attempt30-more.json"]),
-    "attempt 31 (session 31, heading_cost 0.15)": ("walk-head15", ["docs/fidelity/session31/transfer-attempt31.json"]),
-    "attempt 32 (session 32, heading_cost 0.02)": ("walk-head02", ["docs/fidelity/session32/transfer-attempt32.json", "docs/fidelity/session32/transfer-attempt32-more.json"]),
-    "attempt 33 (session 32, stride_asymmetry -0.2:0.2)": ("walk-stride", ["docs/fidelity/session32/transfer-attempt33.json", "docs/fidelity/session32/transfer-attempt33-more.json"]),
-}
 
 
 def main() -> None:
