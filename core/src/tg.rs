@@ -201,7 +201,7 @@ pub fn warped_leg_time(phi_leg: f64, beta: f64) -> f64 {
 /// step as deltas from a nominal `(f0, alpha0, h0)` (the pre-optimised
 /// open-loop gait), so a policy that outputs zero runs the nominal gait; the
 /// sums are clamped to `f` in `[0, f_max]`, `alpha` in `[0, min(alpha_max, alpha_cap)]`, `h`
-/// in `h_range`.
+/// in `h_range` and within `h_band` of `h0`.
 /// Output: `[S_0, E_0, S_1, E_1, S_2, E_2, S_3, E_3]` in leg order FL, BL, FR, BR.
 #[derive(Debug, Clone)]
 pub struct LegTg {
@@ -228,6 +228,10 @@ pub struct LegTgParams {
     /// The applied amplitude is clamped to at most this (rad; `alpha_max`
     /// for no cap below the range); the deltas' bounds stay half the range.
     pub alpha_cap: f32,
+    /// The applied height is clamped to within this of the nominal `h0`
+    /// (rad; at least the range's width for no band); the deltas' bounds
+    /// stay half the range.
+    pub h_band: f64,
 }
 
 impl LegTg {
@@ -235,12 +239,15 @@ impl LegTg {
     /// policy's deltas are bounded by half of each parameter's range.
     pub fn new(constants: LegTgConstants, gait: Gait, p: LegTgParams) -> Self {
         let half = [p.f_max / 2.0, p.alpha_max / 2.0, (p.h_range.1 - p.h_range.0) / 2.0];
-        let limits = [
+        let mut limits = [
             (0.0, f64::from(p.f_max)),
             (0.0, f64::from(p.alpha_max.min(p.alpha_cap))),
             (f64::from(p.h_range.0), f64::from(p.h_range.1)),
         ];
         let nominal: [f64; 3] = std::array::from_fn(|i| p.nominal[i].clamp(limits[i].0, limits[i].1));
+        // The height band narrows the range around the (clamped) nominal; a
+        // band at least the range's width leaves it as it is.
+        limits[2] = (limits[2].0.max(nominal[2] - p.h_band), limits[2].1.min(nominal[2] + p.h_band));
         Self {
             constants,
             gait,
@@ -328,8 +335,14 @@ mod leg_tg_tests {
 
     const C: LegTgConstants =
         LegTgConstants { swing_center: 0.1, extension_amplitude: 0.3, extension_difference: 0.05, swing_fraction: 0.5 };
-    const P0: LegTgParams =
-        LegTgParams { nominal: [0.0; 3], f_max: 3.0, alpha_max: 1.0, h_range: (-0.5, 1.0), alpha_cap: 1.0 };
+    const P0: LegTgParams = LegTgParams {
+        nominal: [0.0; 3],
+        f_max: 3.0,
+        alpha_max: 1.0,
+        h_range: (-0.5, 1.0),
+        alpha_cap: 1.0,
+        h_band: 1.5,
+    };
 
     #[test]
     fn warped_time_matches_the_appendix_at_beta_one_half_and_is_continuous() {
@@ -398,6 +411,30 @@ mod leg_tg_tests {
         // A cap above alpha_max changes nothing.
         let wide = LegTg::new(C, gait("walk").unwrap(), LegTgParams { alpha_cap: 9.0, ..P0 });
         assert_eq!(wide.limits, LegTg::new(C, gait("walk").unwrap(), P0).limits);
+    }
+
+    #[test]
+    fn the_height_band_clamps_the_height_around_the_nominal_and_keeps_the_deltas_bounds() {
+        let p = LegTgParams { nominal: [1.5, 0.3, 0.1], h_band: 0.05, ..P0 };
+        let mut tg = LegTg::new(C, gait("walk").unwrap(), p);
+        assert_eq!(tg.params()[2].high, 0.75, "the delta's bound is still half the range");
+        let mut out = [0.0; 8];
+        tg.step(&[0.0, 0.0, 0.3], 0.01, &mut out);
+        assert!((tg.applied()[2] - 0.15).abs() < 1e-12, "{:?}", tg.applied());
+        tg.step(&[0.0, 0.0, -0.75], 0.01, &mut out);
+        assert!((tg.applied()[2] - 0.05).abs() < 1e-12, "{:?}", tg.applied());
+        tg.step(&[0.0, 0.0, 0.02], 0.01, &mut out);
+        assert!((tg.applied()[2] - 0.12).abs() < 1e-12, "inside the band the delta is applied as it is");
+        // The band never reaches past the range: a nominal at the range's edge keeps it.
+        let edge = LegTg::new(C, gait("walk").unwrap(), LegTgParams { nominal: [1.5, 0.3, 0.98], h_band: 0.05, ..P0 });
+        assert_eq!(edge.limits[2].1, 1.0);
+        // A band of the range's width changes nothing.
+        let wide = LegTg::new(C, gait("walk").unwrap(), LegTgParams { nominal: [1.5, 0.3, -0.5], ..P0 });
+        assert_eq!(
+            wide.limits,
+            LegTg::new(C, gait("walk").unwrap(), LegTgParams { nominal: [1.5, 0.3, -0.5], h_band: 9.0, ..P0 }).limits
+        );
+        assert_eq!(wide.limits[2], (-0.5, 1.0));
     }
 
     #[test]

@@ -239,6 +239,14 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   # results (session 33).
   OP=(--config tg_nominal_frequency=2.3 --config tg_nominal_amplitude=0.5)
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" "${OP[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-op-seed$s; done
+  # Attempt 35: attempt 28 with the TG height held within 0.05 rad of its nominal (tg_height_band, new). Of the three TG
+  # parameters a policy moves, the height is the one whose open-loop effect on the slow walk's speed the two simulators
+  # share least (session 33, reference/scripts/session33/gain.py at 2.3 Hz, amplitude 0.5: the reference goes 0.58 of
+  # this model's speed 0.22 rad above the nominal height and 1.53 times it 0.13 rad below), and attempt 28's policies
+  # move it -0.24 to +0.26 rad from the nominal over the hold. The question: does a policy that cannot lean on the height transfer
+  # more often? Seeds 1-3, fixed in this file before their results (session 33).
+  BAND=(--config tg_height_band=0.05)
+  for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" "${BAND[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-band-seed$s; done
 fi
 
 if [ "$what" = ppo ] || [ "$what" = all ]; then

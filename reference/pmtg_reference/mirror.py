@@ -131,6 +131,10 @@ class LegTg:
                        (_f32(TG_HEIGHT_RANGE[0]), _f32(TG_HEIGHT_RANGE[1]))]
         nominal = [c["tg_nominal_frequency"], c["tg_nominal_amplitude"], c["tg_nominal_height"]]
         self.nominal = [min(max(v, lo), hi) for v, (lo, hi) in zip(nominal, self.limits)]
+        # tg_height_band narrows the height's range around the clamped nominal (core/src/tg.rs `h_band`).
+        band = float(c.get("tg_height_band", 1.0))
+        lo, hi = self.limits[2]
+        self.limits[2] = (max(lo, self.nominal[2] - band), min(hi, self.nominal[2] + band))
         self.reset()
 
     def reset(self) -> None:

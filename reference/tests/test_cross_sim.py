@@ -284,3 +284,20 @@ def test_the_mirror_takes_the_self_contact_cost_off_the_reward_as_the_env_does()
     forces = _reward_term_on_the_walk("self_contact_cost", 0.002, lambda env: env.self_contact_force())
     touched = sum(f > 0 for f in forces)
     assert touched > 0, "the open-loop walk never touched a side rail: the test checks nothing"
+
+
+def test_the_mirror_clamps_the_height_to_its_band_as_the_env_does():
+    """`tg_height_band` keeps the applied TG height within the band around
+    tg_nominal_height (core/src/tg.rs `h_band`); the mirror's TG outputs equal
+    this project's for the same random actions, and the band bites."""
+    from pmtg_reference import ours
+
+    band = 0.05
+    t = ours.trace(config={"episode_seconds": 3.0, "tg_height_band": band}, random_actions=11)
+    assert mirror.check_tg(t) <= 1e-6
+    h0 = float(t["config"]["tg_nominal_height"])
+    heights = np.array([r["tg_height"] for r in t["rows"]])
+    assert np.all(np.abs(heights - h0) <= band + 1e-6), (heights.min(), heights.max())
+    assert np.mean(np.abs(np.abs(heights - h0) - band) < 1e-6) > 0.5, "random deltas of +-0.5 rad should mostly sit on the band's edges"
+    free = ours.trace(config={"episode_seconds": 3.0}, random_actions=11)
+    assert np.max(np.abs(np.array([r["tg_height"] for r in free["rows"]]) - h0)) > 0.2, "without a band the height moves freely"

@@ -192,6 +192,7 @@ impl Minitaur {
             alpha_max: TG_AMPLITUDE_MAX,
             h_range: TG_HEIGHT_RANGE,
             alpha_cap: c.number("tg_amplitude_cap") as f32,
+            h_band: c.number("tg_height_band"),
         };
         let layer = PmtgLayer::new(LegTg::new(constants, gait, params));
 

@@ -328,6 +328,13 @@ impl MinitaurKind {
                         0.8,
                     ),
                     K::number(
+                        "tg_height_band",
+                        "the TG height the policy's tg_height_delta can reach lies within this of tg_nominal_height (rad; 1, the range's width: no band)",
+                        1.0,
+                        0.0,
+                        1.0,
+                    ),
+                    K::number(
                         "tg_nominal_frequency",
                         "TG frequency f0 (Hz) when the policy's tg_frequency_delta is 0",
                         2.690551,
