@@ -248,8 +248,9 @@ if [ "$what" = ars ] || [ "$what" = all ]; then
   BAND=(--config tg_height_band=0.05)
   for s in 1 2 3; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" "${BAND[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-band-seed$s; done
   # Attempt 35 on seeds 4-6, to measure its rate on more seeds (seeds 1-3: seed 2 transfers, 1 and 3 meet the bar in 2 of
-  # 3 episodes there, no fall). Fixed in this file before their runs (session 33), after seeds 1-3's results; session 33
-  # ran seed 4 (beside the test script), seeds 5 and 6 are left for the next session.
+  # 3 episodes there, no fall). Fixed in this file before their runs (session 33), after seeds 1-3's results. Session 33
+  # started seed 4 beside the fresh-clone test script and stopped it after one iteration (no evaluation read; the run
+  # is deterministic, so a rerun is the same run): all three are left for the next session.
   for s in 4 5 6; do $A train --seed $s "${FIX[@]}" "${BUL[@]}" "${STEP[@]}" "${PI[@]}" "${HEAD[@]}" "${BAND[@]}" --config sigma_ratio=0.25 "${R24[@]}" --out runs/walk-band-seed$s; done
 fi
 
