@@ -21,4 +21,5 @@ ATTEMPTS: dict[str, tuple[str, list[str]]] = {
     "attempt 33 (session 32, stride_asymmetry -0.2:0.2)": (
         "walk-stride", ["docs/fidelity/session32/transfer-attempt33.json", "docs/fidelity/session32/transfer-attempt33-more.json"]),
     "attempt 34 (session 33, TG at 2.3 Hz, amplitude 0.5)": ("walk-op", ["docs/fidelity/session33/transfer-attempt34.json"]),
+    "attempt 35 (session 33, tg_height_band 0.05)": ("walk-band", ["docs/fidelity/session33/transfer-attempt35.json"]),
 }
