@@ -23,6 +23,8 @@ import numpy as np
 from pmtg_reference import experiments as X
 from pmtg_reference import ours, transfer
 
+from gain import opt  # this folder's option helper (the script's folder is on sys.path)
+
 REPO = Path(__file__).resolve().parents[3]
 POLICY = "docs/fidelity/session29/walk-head-seed2.best-policy.json"  # attempt 28's model (the recipe's keys)
 H0 = -0.070604
@@ -83,20 +85,11 @@ def parse_candidate(spec: str) -> dict:
 
 def main(argv=None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
-
-    def opt(name, default):
-        if name in args:
-            i = args.index(name)
-            v = args[i + 1]
-            del args[i:i + 2]
-            return v
-        return default
-
-    jobs = int(opt("--jobs", "2"))
-    cache = Path(opt("--reference-cache", str(REPO / "docs/fidelity/session33/speed-map-reference.json")))
+    jobs = int(opt(args, "--jobs", "2"))
+    cache = Path(opt(args, "--reference-cache", str(REPO / "docs/fidelity/session33/speed-map-reference.json")))
     candidates = []
     while "--candidate" in args:
-        candidates.append(opt("--candidate", None))
+        candidates.append(opt(args, "--candidate", None))
     candidates = candidates or ["base"]
     config = base_config()
     with cf.ProcessPoolExecutor(jobs) as ex:

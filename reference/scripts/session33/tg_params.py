@@ -19,6 +19,8 @@ import numpy as np
 
 from pmtg_reference import mirror, transfer
 
+from gain import opt  # this folder's option helper (the script's folder is on sys.path)
+
 REPO = Path(__file__).resolve().parents[3]
 HOLD = slice(900, 1600)
 
@@ -50,11 +52,7 @@ def one(job):
 
 def main(argv=None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
-    seed, jobs = 1000003, 2
-    if "--seed" in args:
-        i = args.index("--seed"); seed = int(args[i + 1]); del args[i:i + 2]
-    if "--jobs" in args:
-        i = args.index("--jobs"); jobs = int(args[i + 1]); del args[i:i + 2]
+    seed, jobs = int(opt(args, "--seed", "1000003")), int(opt(args, "--jobs", "2"))
     if not args:
         raise SystemExit("give one or more repo-relative policy files")
     with cf.ProcessPoolExecutor(jobs) as ex:
