@@ -38,12 +38,28 @@ def opt(args, name, default):
     return default
 
 
-def case(job):
-    config, amplitude, frequency, height, ref_self_collision, perturb = job
+def model_config(policy: str) -> dict:
+    """The config a policy file was trained on, its randomisation dropped (as the transfer's "here")."""
+    with tempfile.TemporaryDirectory() as d:
+        config = json.loads(transfer.nominal(REPO / policy, Path(d)).read_text())["config"]
+    return {k: v for k, v in config.items() if not k.startswith("randomize_")}
+
+
+def tg_trace(config: dict, frequency: float, amplitude: float, height: float, perturb=None, overrides=None) -> dict:
+    """This project's open-loop trace of the TG at one point (no pushes, SECONDS long): the zero action, or seeded
+    random actions at PERTURB_SCALE of the bounds; `overrides` last."""
     c = dict(config)
     c.update({"pushes": False, "episode_seconds": SECONDS, "tg_nominal_amplitude": amplitude,
               "tg_nominal_frequency": frequency, "tg_nominal_height": height})
-    t = ours.trace(config=c) if perturb is None else ours.trace(config=c, random_actions=perturb, action_scale=PERTURB_SCALE)
+    c.update(overrides or {})
+    if perturb is None:
+        return ours.trace(config=c)
+    return ours.trace(config=c, random_actions=perturb, action_scale=PERTURB_SCALE)
+
+
+def case(job):
+    config, amplitude, frequency, height, ref_self_collision, perturb = job
+    t = tg_trace(config, frequency, amplitude, height, perturb)
     rows = t["rows"]
     here_x = np.array([r["distance"] for r in rows])
     ref = X.reference_replay([r["targets"] for r in rows], self_collision=ref_self_collision)
@@ -70,9 +86,7 @@ def main(argv=None) -> int:
     sets = []
     while "--set" in args:
         sets.append(opt(args, "--set", None))
-    with tempfile.TemporaryDirectory() as d:
-        config = json.loads(transfer.nominal(REPO / policy, Path(d)).read_text())["config"]
-    config = {k: v for k, v in config.items() if not k.startswith("randomize_")}
+    config = model_config(policy)
     for kv in sets:
         k, v = kv.split("=", 1)  # pmtg-fidelity validates the key and its bound
         config[k] = v

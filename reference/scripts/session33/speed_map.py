@@ -15,39 +15,24 @@ import concurrent.futures as cf
 import json
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from pmtg_reference import experiments as X
-from pmtg_reference import ours, transfer
 
-from gain import opt  # this folder's option helper (the script's folder is on sys.path)
+from gain import SKIP, model_config, opt, tg_trace  # this folder's helpers (the script's folder is on sys.path)
 
 REPO = Path(__file__).resolve().parents[3]
 POLICY = "docs/fidelity/session29/walk-head-seed2.best-policy.json"  # attempt 28's model (the recipe's keys)
 H0 = -0.070604
 POINTS = [(f, a, H0) for f in (2.0, 2.3, 2.69) for a in (0.325, 0.45, 0.5, 0.55)] + [(2.3, 0.5, h) for h in (-0.2, 0.05, 0.15)]
 SEEDS = (1, 2, 3)
-SECONDS = 15.0
-SKIP = 300
-SCALE = 0.02
-
-
-def base_config() -> dict:
-    with tempfile.TemporaryDirectory() as d:
-        c = json.loads(transfer.nominal(REPO / POLICY, Path(d)).read_text())["config"]
-    return {k: v for k, v in c.items() if not k.startswith("randomize_")}
 
 
 def run_config(config, point, seed, overrides=None) -> dict:
     f, a, h = point
-    c = dict(config)
-    c.update({"pushes": False, "episode_seconds": SECONDS, "tg_nominal_frequency": f, "tg_nominal_amplitude": a,
-              "tg_nominal_height": h})
-    c.update(overrides or {})
-    return ours.trace(config=c, random_actions=seed, action_scale=SCALE)
+    return tg_trace(config, f, a, h, perturb=seed, overrides=overrides)
 
 
 def speed(xs, dt) -> float:
@@ -91,7 +76,7 @@ def main(argv=None) -> int:
     while "--candidate" in args:
         candidates.append(opt(args, "--candidate", None))
     candidates = candidates or ["base"]
-    config = base_config()
+    config = model_config(POLICY)
     with cf.ProcessPoolExecutor(jobs) as ex:
         if cache.exists():
             ref = json.loads(cache.read_text())
